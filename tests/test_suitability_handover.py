@@ -88,3 +88,29 @@ def test_handovers_only_where_allowed():
     origin = {"A": np.full(11, 0.3), "B": np.full(11, 0.7)}
     assert split_by_suitability(WAY, "A", ["B"], table(origin), 0.1,
                                 can_hand_over=lambda *_: False) == [("B", 0, 10)]
+
+
+def test_a_taker_that_would_strand_the_object_is_not_chosen():
+    # B is far better at the start but reaches neither the goal nor any point where A (who
+    # reaches the goal) may take the object back: handing it to B would strand it.
+    a = np.full(11, 0.4)
+    b = np.array([0.9] * 4 + [0.0] * 7)
+    assert split_by_suitability(WAY, "A", ["B"], table({"A": a, "B": b}), 0.1,
+                                can_hand_over=lambda *_: False) == [("A", 0, 10)]
+    # where A may take it back (B still reaches at waypoint 3), B carries the first part
+    segs = split_by_suitability(WAY, "A", ["B"], table({"A": a, "B": b}), 0.1,
+                                can_hand_over=lambda i, giver, taker: i == 3)
+    assert segs == [("B", 0, 3), ("A", 3, 10)]
+    # and not where the only way back is forbidden
+    never = split_by_suitability(WAY, "A", ["B"], table({"A": a, "B": b}), 0.1,
+                                 can_hand_over=lambda i, giver, taker: i == 7)
+    assert never == [("A", 0, 10)]
+
+
+def test_a_stranded_holder_hands_over_only_to_an_agent_that_can_finish():
+    # A cannot go on after waypoint 4; C reaches only there, B there and on to the goal.
+    a = np.array([0.6] * 5 + [0.0] * 6)
+    b = np.array([0.0] * 3 + [0.3] * 8)
+    c = np.array([0.0] * 4 + [0.9] + [0.0] * 6)
+    segs = split_by_suitability(WAY, "A", ["C", "B"], table({"A": a, "B": b, "C": c}), 1.0)
+    assert segs == [("A", 0, 4), ("B", 4, 10)]

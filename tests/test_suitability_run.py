@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import planner
-from planner.scenario import scenario_dict
+from planner.scenario import scenario_dict, scenario_info
 from simulator.executor import execute
 from simulator.manipulation import reaches
 from simulator.motion import SLOTS
@@ -89,6 +89,52 @@ def test_without_hysteresis_handovers_do_not_decrease_and_a_large_margin_removes
     large = sum(handovers(execute_with_policy(s, 1.0)[0]) for s in ("kitchen-sim1", "kitchen-sim2"))
     assert zero >= default > large
     # with a margin no Φ can exceed, only forced handovers remain (a holder that cannot go on)
+
+
+def test_without_hysteresis_handovers_multiply_in_a_real_run():
+    # The tomato's branch alone (tasks 4 → 5 → 6, kitchen-sim1): every other agent is free
+    # for each task, so Φ curves that cross by a little along a carry are acted upon.
+    counts = {}
+    for margin in (0.0, DEFAULT_HYSTERESIS):
+        result, _ = execute_with_policy("kitchen-sim1", margin, tasks={"4", "5", "6"})
+        assert result.ok, {t: (r.agents, r.error) for t, r in result.records.items()}
+        assert result.objects["tomato"] == "right_cupboard_middle"
+        counts[margin] = handovers(result)
+    assert counts[0.0] > counts[DEFAULT_HYSTERESIS] >= 1
+
+
+@pytest.mark.parametrize("run", ["sim1", "sim2"])
+def test_every_split_the_policy_proposes_is_carried_out(run, request):
+    # a proposed split that an agent could not carry out is replaced by the allocated agent
+    # alone and noted; the policy checks reach (with a placing tolerance) and that every
+    # taker can finish, so none of its splits is rejected
+    result, _ = request.getfixturevalue(run)
+    assert not [(t, r.notes) for t, r in result.records.items()
+                if any("rejected" in n for n in r.notes)]
+
+
+def paper_schedule(scenario):
+    """The paper's Table 4 schedule as allocated before the suitability stage (its text:
+    task 9 was M2's in simulation 1, task 8 CAPDI's in simulation 2)."""
+    first = {"M1+M2": "M2", "M0+Ca": "CAPDI", "Capdi": "CAPDI"}
+    rows = scenario_info(scenario)["paper_schedule"]
+    return {"assignments": [{"task": t, "robot": first.get(a, a), "start": s, "finish": f}
+                            for t, s, f, a in rows]}
+
+
+@pytest.mark.parametrize("scenario", [
+    pytest.param("kitchen-sim1", marks=pytest.mark.xfail(strict=True, reason=(
+        "known defect: M1 puts the juice down on table_left while M0 carries the pasta "
+        "there; the pasta's descent knocks the juice off the table (carries are not "
+        "collision-checked against items put down after they were planned)"))),
+    "kitchen-sim2"])
+def test_the_papers_own_schedules_execute(scenario):
+    problem = planner.Problem.from_dict(scenario_dict(scenario))
+    result = execute(paper_schedule(scenario), problem,
+                     handover_policy=kitchen_handover_policy(scenario))
+    assert result.objects == FINAL, {t: (r.agents, r.error) for t, r in result.records.items()
+                                     if not r.ok}
+    assert result.ok
 
 
 def test_deterministic_with_the_policy_on(sim1):

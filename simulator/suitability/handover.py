@@ -34,7 +34,9 @@ def split_by_suitability(waypoints: np.ndarray, current_agent: str, free_agents:
     given, restricts handovers at waypoints i > 0 to those where it is true (e.g. both agents
     reach the surface under the waypoint, where the object is put down); elsewhere the holder
     keeps the object, except that a stranded holder hands over at the last allowed waypoint
-    behind it (since its segment start). Cost O(N · A) for N waypoints, A agents, plus the predicate's calls.
+    behind it (since its segment start). A taker must be able to finish: reach the goal, or a
+    later allowed handover point to an agent that reaches it. Cost O(N² · A²) for N
+    waypoints, A agents in the worst case (the lookahead, memoised), plus the predicate's calls.
     """
     points = np.asarray(waypoints, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
@@ -45,24 +47,44 @@ def split_by_suitability(waypoints: np.ndarray, current_agent: str, free_agents:
     phis = {a: np.asarray(phi_at(a, points), dtype=float).reshape(len(points)) for a in agents}
     holder, first = current_agent, 0
     segments: Segments = []
+    last = len(points) - 1
+
+    def allowed(j: int, giver: str, taker: str) -> bool:
+        return can_hand_over is None or can_hand_over(j, giver, taker)
+
+    finishes_cache: dict[tuple[str, int], bool] = {}
+
+    def finishes(agent: str, i: int) -> bool:
+        """Holding the object from waypoint i, the agent reaches the goal or a later allowed
+        handover point to another agent that does (one step of lookahead: a taker must not
+        strand the object where nobody can take it on)."""
+        if (agent, i) not in finishes_cache:
+            finishes_cache[agent, i] = phis[agent][last] > 0 or any(
+                phis[agent][j] > 0 and phis[other][j] > 0 and phis[other][last] > 0
+                and allowed(j, agent, other)
+                for j in range(i + 1, last) for other in agents if other != agent)
+        return finishes_cache[agent, i]
+
     # No switch at the goal itself (i > 0): the object has arrived, a new agent would only
     # add a zero-length segment.
-    for i in range(len(points) if len(points) == 1 else len(points) - 1):
-        others = [a for a in agents if a != holder]
-        if not others:
-            break
-        best = max(others, key=lambda a: phis[a][i])  # ties: the earlier-listed agent
-        gain = phis[best][i] > phis[holder][i] + hysteresis
-        stranded = phis[best][i] > 0 and (
+    for i in range(len(points) if len(points) == 1 else last):
+        reaching = [a for a in agents if a != holder and phis[a][i] > 0]
+        viable = [a for a in reaching if finishes(a, i)]
+        # ties: the earlier-listed agent
+        best = max(viable, key=lambda a: phis[a][i]) if viable else None
+        gain = best is not None and phis[best][i] > phis[holder][i] + hysteresis
+        stranded = bool(reaching) and (
             phis[holder][i] == 0 or (i + 1 < len(points) and phis[holder][i + 1] == 0))
-        at = i
-        if (gain or stranded) and i > 0 and can_hand_over is not None:
+        if not gain and not (stranded and best is not None):
+            continue
+        at: int | None = i
+        if i > 0 and can_hand_over is not None:
             at = i if can_hand_over(i, holder, best) else None
             if at is None and stranded:
                 # the holder cannot go on: hand over at the last allowed point behind it
                 at = next((j for j in range(i - 1, first, -1)
                            if phis[best][j] > 0 and can_hand_over(j, holder, best)), None)
-        if (gain or stranded) and at is not None:
+        if at is not None:
             if at > first:
                 segments.append((holder, first, at))
             holder, first = best, at

@@ -32,14 +32,18 @@ from .grid import SuitabilityError
 from .handover import Segments, split_by_suitability
 from .phi import PlacedAgent, phi_from_configs
 
-# The paper gives no value. 0.05 of Φ (~0.3 of one p_i) keeps only clear gains; in our two
-# scenarios 0 gives the same handovers (tests/test_suitability_run.py), on noisy Φ far more
-# (tests/test_suitability_kitchen.py).
+# The paper gives no value. 0.05 of Φ (~0.3 of one p_i) keeps only clear gains. In the two
+# full scenarios 0 gives the same handovers; where more agents are free (the tomato's branch
+# alone: 3 handovers at 0, 2 at 0.05) and on noisy Φ, 0 gives more
+# (tests/test_suitability_run.py, tests/test_suitability_kitchen.py).
 DEFAULT_HYSTERESIS = 0.05
 STRIDE = 3          # Φ at every 3rd waypoint (~6 cm apart): a third of the IK solves
 MIN_CARRY = 0.03    # m: a handover point this close to the pick or the place moves nothing
 CLEAR_OF_ITEMS = 0.12  # m (xy) from any other resting item to a handover point
 DRIVE_STEP = 0.3    # m of path CAPDI may drive between two evaluated waypoints (bounds the search)
+PLACE_TOLERANCE = 0.008  # m (xy): a put-down item rests within this of its aim (settling, slip)
+_TOLERANCE_OFFSETS = [np.zeros(3)] + [PLACE_TOLERANCE * np.array([np.cos(a), np.sin(a), 0.0])
+                                      for a in np.arange(4) * np.pi / 2]
 
 
 def trajectory_configs(kitchen: Any, agent: str, waypoints: np.ndarray
@@ -128,7 +132,10 @@ def kitchen_handover_policy(scenario: str = "kitchen-sim1",
                 return False  # another item stands there
             for a in (giver, taker):
                 if (a, i) not in reach:
-                    reach[a, i] = reaches(kitchen, a, put_down[i])
+                    # the item never rests exactly where it was aimed: both must reach
+                    # PLACE_TOLERANCE around the point, not only the point
+                    reach[a, i] = all(reaches(kitchen, a, put_down[i] + d)
+                                      for d in _TOLERANCE_OFFSETS)
             return reach[giver, i] and reach[taker, i]
 
         # Φ and p1..p6 of the last split (for reports): per agent, at the evaluated points
