@@ -72,3 +72,26 @@ def test_dh_hash_changes_with_geometry():
 def test_bad_samples():
     with pytest.raises(R.SuitabilityError, match="samples"):
         R.build_reach_map(MICO, 0.05, 0, progress=False)
+
+
+def test_a_2cm_map_refines_the_5cm_one():
+    """The issue allows 2–5 cm: at 2 cm (1.5M configurations, cached like any other) every
+    stored configuration still lands in its voxel, the reached volume is the 5 cm one's
+    less its boundary voxelisation, and nearly every reached 5 cm voxel holds reached 2 cm
+    voxels."""
+    fine = R.load_or_build(MICO, 0.02, progress=False)
+    coarse = R.load_or_build(MICO, 0.05, progress=False)
+    idx = np.argwhere(fine.reached)
+    pick = np.random.default_rng(0).choice(len(idx), size=min(20000, len(idx)), replace=False)
+    q = fine.q[tuple(idx[pick].T)].astype(float)
+    got, _ = fine.grid.index_of(MICO.fk(q)[:, :3, 3])
+    assert np.array_equal(got, idx[pick])
+    v_fine = fine.reached.sum() * 0.02 ** 3
+    v_coarse = coarse.reached.sum() * 0.05 ** 3
+    assert 0.5 * v_coarse < v_fine < v_coarse < 4 / 3 * np.pi * (MICO.reach + 0.05) ** 3
+    # where the fine voxels fall in the coarse grid
+    inside, ok = coarse.grid.index_of(fine.grid.centers()[fine.reached])
+    hit = np.zeros(coarse.grid.shape, bool)
+    hit[tuple(inside[ok].T)] = True
+    assert (hit & coarse.reached).sum() >= 0.95 * coarse.reached.sum()
+    assert (hit & ~coarse.reached).sum() <= 0.05 * hit.sum()  # fine adds little the coarse missed
