@@ -115,7 +115,7 @@ async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[st
                             {"robot": event.get("agent"), "sim_time": event["time"],
                              "surface": event.get("surface"), "error": error})
         await doors.end(task)
-    elif kind in ("object_moved", "handover"):
+    elif kind in ("object_moved", "handover", "object_disturbed"):
         ex.emit(kind, **{k: v for k, v in event.items() if k != "event"})
 
 

@@ -77,6 +77,8 @@ class ExecutionResult:
     makespan: float
     steps: int
     objects: dict[str, str | None]     # object -> surface it rests on at the end
+    # items knocked while nobody held them: time, object, from, position, tasks running
+    disturbances: list[dict] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -86,6 +88,7 @@ class ExecutionResult:
         order = sorted(self.records.values(), key=lambda r: (r.start or 0.0, r.task))
         return {"scenario": self.scenario, "makespan": round(self.makespan, 4), "ok": self.ok,
                 "steps": self.steps, "objects": dict(self.objects),
+                "disturbances": [dict(d) for d in self.disturbances],
                 "tasks": [r.to_dict() for r in order]}
 
 
@@ -114,8 +117,11 @@ def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | No
         scenario: str | None = None) -> Iterator[dict]:
     """Execute ``schedule`` (a ``planner.Schedule`` or its dict); yield progress events.
 
-    Events: ``{"event": "task_started"|"task_finished"|"object_moved"|"handover"|"done",
-    "time": t, ...}``; the last one (``done``) carries ``"result"``: an ExecutionResult.
+    Events: ``{"event": "task_started"|"task_finished"|"object_moved"|"handover"|
+    "object_disturbed"|"done", "time": t, ...}``; the last one (``done``) carries
+    ``"result"``: an ExecutionResult. ``object_disturbed``: an item nobody holds moved more
+    than DISTURBED (``from``, ``position``, the other ``tasks`` running then); also in
+    ``ExecutionResult.disturbances``.
     ``seed`` is accepted for API symmetry: the simulation has no randomness.
     """
     policy = handover_policy or single_agent_policy
@@ -160,6 +166,11 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
     fridge_users = 0
     now, steps = 0.0, 0
     log: list = []
+    # Where each item not in a hand came to rest, to catch items knocked by a carry.
+    rest = {o: np.asarray(kitchen.object_pose(o)[0], float) for o in kitchen.objects}
+    knocked: dict[str, np.ndarray] = {}  # item -> where it was at the last check (moving)
+    settling: set[str] = set()  # just put down
+    disturbances: list[dict] = []
 
     def free_agents(task_id: str, current: str) -> list[str]:
         rec = records[task_id]
@@ -263,10 +274,29 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         now += DT
         for ev in log:
             kind, agent, obj = ev
+            if kind == "release":  # it rests where it is at the next check (it may drop)
+                rest[obj] = np.asarray(kitchen.object_pose(obj)[0], float)
+                settling.add(obj)
+            else:
+                rest.pop(obj, None)
+                knocked.pop(obj, None)
             yield {"event": "object_moved" if kind == "release" else "object_grasped",
                    "time": round(now, 4), "agent": agent, "object": obj,
                    "position": [round(float(c), 4) for c in kitchen.object_pose(obj)[0]]}
         log.clear()
+        if steps % CHECK_EVERY == 0:
+            for obj in settling:
+                rest[obj] = np.asarray(kitchen.object_pose(obj)[0], float)
+            settling.clear()
+            for obj, pos in _disturbed(kitchen, rest, knocked):
+                # which running task did it is not known (contacts are not tracked): all
+                # of them, but for the item's own (arm links pass through items)
+                ev = {"time": round(now, 4), "object": obj,
+                      "from": [round(float(c), 4) for c in rest[obj]],
+                      "position": [round(float(c), 4) for c in pos],
+                      "tasks": sorted(t for t in active if records[t].object != obj)}
+                disturbances.append(ev)
+                yield {"event": "object_disturbed", **ev}
         for tid in done:
             del active[tid]
             rec = records[tid]
@@ -284,9 +314,32 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
                    "surface": rec.final_surface, "error": rec.error}
     makespan = max((r.finish or 0.0) for r in records.values())
     objects = {o: kitchen.surface_of(o) for o in kitchen.objects}
-    result = ExecutionResult(kitchen.scenario, records, makespan, steps, objects)
+    result = ExecutionResult(kitchen.scenario, records, makespan, steps, objects, disturbances)
     yield {"event": "done", "time": round(now, 4), "makespan": round(makespan, 4),
            "result": result}
+
+
+DISTURBED = 0.05   # m a resting item may shift without being carried (neighbours' nudges)
+CHECK_EVERY = 30   # physics steps (0.5 s) between checks for knocked items
+
+
+def _disturbed(kitchen: Kitchen, rest: dict, knocked: dict) -> list[tuple[str, np.ndarray]]:
+    """Items not in a hand that moved more than DISTURBED from where they came to rest,
+    each reported once; a knocked item is at rest again when it moved < 5 mm since the
+    last check (``rest`` then follows it). Cost O(items) per check."""
+    out = []
+    for obj in list(rest):
+        pos = np.asarray(kitchen.object_pose(obj)[0], float)
+        if obj in knocked:
+            if np.linalg.norm(pos - knocked[obj]) < 0.005:
+                del knocked[obj]
+                rest[obj] = pos
+            else:
+                knocked[obj] = pos
+        elif np.linalg.norm(pos - rest[obj]) > DISTURBED:
+            out.append((obj, pos))
+            knocked[obj] = pos
+    return out
 
 
 def _meta(task) -> dict:

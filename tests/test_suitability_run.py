@@ -122,19 +122,46 @@ def paper_schedule(scenario):
                             for t, s, f, a in rows]}
 
 
+@pytest.fixture(scope="module")
+def paper_runs():
+    """Executions of the paper's own schedules (result, events), run on first use."""
+    runs = {}
+
+    def run(scenario):
+        if scenario not in runs:
+            problem = planner.Problem.from_dict(scenario_dict(scenario))
+            events = []
+            result = execute(paper_schedule(scenario), problem, on_event=events.append,
+                             handover_policy=kitchen_handover_policy(scenario))
+            runs[scenario] = result, events
+        return runs[scenario]
+    return run
+
+
 @pytest.mark.parametrize("scenario", [
     pytest.param("kitchen-sim1", marks=pytest.mark.xfail(strict=True, reason=(
         "known defect: M1 puts the juice down on table_left while M0 carries the pasta "
         "there; the pasta's descent knocks the juice off the table (carries are not "
         "collision-checked against items put down after they were planned)"))),
     "kitchen-sim2"])
-def test_the_papers_own_schedules_execute(scenario):
-    problem = planner.Problem.from_dict(scenario_dict(scenario))
-    result = execute(paper_schedule(scenario), problem,
-                     handover_policy=kitchen_handover_policy(scenario))
+def test_the_papers_own_schedules_execute(scenario, paper_runs):
+    result, _ = paper_runs(scenario)
     assert result.objects == FINAL, {t: (r.agents, r.error) for t, r in result.records.items()
                                      if not r.ok}
     assert result.ok
+
+
+def test_a_knocked_item_is_reported_with_the_tasks_running_then(paper_runs):
+    # the defect above, as the executor reports it: the juice, put down on table_left by
+    # task 12, is knocked while task 7 (M0, the pasta to table_left) runs
+    result, events = paper_runs("kitchen-sim1")
+    knocked = [d for d in result.disturbances if d["object"] == "juice"]
+    assert knocked and "7" in knocked[0]["tasks"] and "12" not in knocked[0]["tasks"]
+    first = knocked[0]
+    assert np.linalg.norm(np.subtract(first["position"], first["from"])) > 0.05
+    assert [e for e in events if e["event"] == "object_disturbed"] == [
+        {"event": "object_disturbed", **d} for d in result.disturbances]
+    assert result.records["13"].ok is False  # M1 then cannot pick it up for the fridge
 
 
 def test_deterministic_with_the_policy_on(sim1):

@@ -127,6 +127,14 @@ def format_table(data: dict) -> str:
             rows.append(f"{'':>4}  {note}")
     rows.append(f"measured makespan {data['makespan']:.1f} s "
                 f"(planned {data['planned_makespan']:.1f} s)")
+    knocked = data.get("disturbances", [])
+    if knocked:
+        rows.append(f"items knocked while nobody held them (moved > 5 cm): {len(knocked)}")
+    for d in knocked:
+        moved = sum((a - b) ** 2 for a, b in zip(d["position"], d["from"])) ** 0.5
+        rows.append(f"  {d['time']:7.1f} s  {d['object']:<7} {moved:.2f} m from "
+                    f"({', '.join(f'{c:.2f}' for c in d['from'])}); tasks running: "
+                    f"{', '.join(d['tasks']) or 'none but its own'}")
     return "\n".join(rows)
 
 
