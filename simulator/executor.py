@@ -70,6 +70,10 @@ def _r(x: float | None) -> float | None:
     return None if x is None else round(x, 4)
 
 
+def _xyz(v: Any) -> list[float]:
+    return [round(float(c), 4) for c in v]
+
+
 @dataclass
 class ExecutionResult:
     scenario: str
@@ -223,7 +227,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             last = k == len(segments) - 1
             target = place if last else handover_point(kitchen, obj, wps[i1])
             if not last:
-                rec.handover_points.append([round(float(c), 4) for c in target])
+                rec.handover_points.append(_xyz(target))
             while owner.get(who, task_id) != task_id:  # a borrowed agent finishes its own task
                 yield
             owner[who] = task_id
@@ -275,14 +279,13 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         for ev in log:
             kind, agent, obj = ev
             if kind == "release":  # it rests where it is at the next check (it may drop)
-                rest[obj] = np.asarray(kitchen.object_pose(obj)[0], float)
                 settling.add(obj)
             else:
                 rest.pop(obj, None)
                 knocked.pop(obj, None)
             yield {"event": "object_moved" if kind == "release" else "object_grasped",
                    "time": round(now, 4), "agent": agent, "object": obj,
-                   "position": [round(float(c), 4) for c in kitchen.object_pose(obj)[0]]}
+                   "position": _xyz(kitchen.object_pose(obj)[0])}
         log.clear()
         if steps % CHECK_EVERY == 0:
             for obj in settling:
@@ -291,9 +294,8 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             for obj, pos in _disturbed(kitchen, rest, knocked):
                 # which running task did it is not known (contacts are not tracked): all
                 # of them, but for the item's own (arm links pass through items)
-                ev = {"time": round(now, 4), "object": obj,
-                      "from": [round(float(c), 4) for c in rest[obj]],
-                      "position": [round(float(c), 4) for c in pos],
+                ev = {"time": round(now, 4), "object": obj, "from": _xyz(rest[obj]),
+                      "position": _xyz(pos),
                       "tasks": sorted(t for t in active if records[t].object != obj)}
                 disturbances.append(ev)
                 yield {"event": "object_disturbed", **ev}

@@ -8,6 +8,7 @@ factor is introduced in the allocation change algorithm."
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import cache
 
 import numpy as np
 
@@ -52,18 +53,15 @@ def split_by_suitability(waypoints: np.ndarray, current_agent: str, free_agents:
     def allowed(j: int, giver: str, taker: str) -> bool:
         return can_hand_over is None or can_hand_over(j, giver, taker)
 
-    finishes_cache: dict[tuple[str, int], bool] = {}
-
+    @cache
     def finishes(agent: str, i: int) -> bool:
         """Holding the object from waypoint i, the agent reaches the goal or a later allowed
         handover point to another agent that does (one step of lookahead: a taker must not
         strand the object where nobody can take it on)."""
-        if (agent, i) not in finishes_cache:
-            finishes_cache[agent, i] = phis[agent][last] > 0 or any(
-                phis[agent][j] > 0 and phis[other][j] > 0 and phis[other][last] > 0
-                and allowed(j, agent, other)
-                for j in range(i + 1, last) for other in agents if other != agent)
-        return finishes_cache[agent, i]
+        return phis[agent][last] > 0 or any(
+            phis[agent][j] > 0 and phis[other][j] > 0 and phis[other][last] > 0
+            and allowed(j, agent, other)
+            for j in range(i + 1, last) for other in agents if other != agent)
 
     # No switch at the goal itself (i > 0): the object has arrived, a new agent would only
     # add a zero-length segment.
@@ -78,12 +76,11 @@ def split_by_suitability(waypoints: np.ndarray, current_agent: str, free_agents:
         if not gain and not (stranded and best is not None):
             continue
         at: int | None = i
-        if i > 0 and can_hand_over is not None:
-            at = i if can_hand_over(i, holder, best) else None
-            if at is None and stranded:
-                # the holder cannot go on: hand over at the last allowed point behind it
-                at = next((j for j in range(i - 1, first, -1)
-                           if phis[best][j] > 0 and can_hand_over(j, holder, best)), None)
+        if i > 0 and not allowed(i, holder, best):
+            # the holder cannot go on: hand over at the last allowed point behind it
+            at = None if not stranded else next(
+                (j for j in range(i - 1, first, -1)
+                 if phis[best][j] > 0 and allowed(j, holder, best)), None)
         if at is not None:
             if at > first:
                 segments.append((holder, first, at))
