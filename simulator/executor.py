@@ -231,12 +231,14 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             while owner.get(who, task_id) != task_id:  # a borrowed agent finishes its own task
                 yield
             owner[who] = task_id
+            kitchen.reserved[obj] = target  # other carries keep clear of it
             try:
                 yield from pick_and_place(kitchen, who, obj, target,
                                           robots[who].speed or speed, log)
                 if not last:
                     rec.handover_times.append(round(now, 4))  # the run loop's clock
             finally:
+                kitchen.reserved.pop(obj, None)
                 if who != agent:
                     owner.pop(who, None)
 

@@ -3,8 +3,11 @@ put it down (paper section 5's tasks), plus the planned path a handover policy s
 
 Every function here returns a generator advanced once per physics step (see
 :mod:`simulator.motion`) or plans with IK only. Fixed arms carry along a Cartesian path out of
-and into the pick/place approaches, with a joint-space crossing in between; CAPDI first drives
-along its path to a base pose that reaches the item, then to one that reaches the place.
+and into the pick/place approaches, with a joint-space crossing in between; if that would hit
+another item (standing, or about to be put down by a running task), along the lowest clear
+path the arm can follow (:mod:`simulator.clearance`). CAPDI first drives along its path to a
+base pose that reaches the item, then, its hand tucked over its base, to one that reaches the
+place.
 """
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from simulator import ik, motion
+from simulator import clearance, ik, motion
 from simulator.motion import MotionError
 from simulator.world import OBJECTS, Kitchen
 
@@ -92,6 +95,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         yield from motion.move_joints(kitchen, agent, motion.ik_chain(
             kitchen, agent, up, np.tile(pick_ax, (len(up), 1)), kitchen.arm_q(agent),
             _near(up, pick)), up)
+        yield from _tuck(kitchen, agent)
         base = _mobile_base_for(kitchen, agent, place, place_ax)
         yield from motion.drive(kitchen, agent, motion.PathPolyline(mount.path).locate(base), speed)
         here = kitchen.tool_pose(agent)[:3, 3]
@@ -104,6 +108,9 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         pts, split = _carry_split(kitchen, obj, pick, pick_ax, place, place_ax)
     try:
         qs, pts, k = _plan_carry(kitchen, agent, pts, split, pick, pick_ax, place, place_ax)
+        if not mount.mobile:
+            qs, pts, k = _clear_of_items(kitchen, agent, obj, (qs, pts, k),
+                                         pick, pick_ax, place, place_ax)
     except MotionError:
         motion.release(kitchen, cid)  # the item drops where it is: the task fails visibly
         raise
@@ -121,6 +128,60 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         kitchen, agent, back, np.tile(place_ax, (len(back), 1)), kitchen.arm_q(agent),
         _near(back, place)), back)
     yield from motion.move_joints(kitchen, agent, [kitchen.rest_pose(agent)])
+
+
+# CAPDI drives with what it holds close over its arm's base (a little behind it, away from
+# the arm's reach direction), not out ahead: there the item hit the fridge's side wall
+# while driving behind the table.
+TUCK = np.array([0.0, -0.03, 0.45])
+
+
+def _tuck(kitchen: Kitchen, agent: str) -> Iterator[None]:
+    """Bring the hand to TUCK over the arm base for driving (stays put if out of reach)."""
+    T = kitchen.base_transform(agent)
+    here = kitchen.tool_pose(agent)[:3, 3]
+    goal = T[:3, 3] + TUCK
+    way = motion.line(here, goal)
+    res = ik.solve(kitchen.mounts[agent].model, T, goal, (0.0, 0.0, -1.0),
+                   seed=kitchen.arm_q(agent), axis_tol=motion.TRANSIT_AXIS_TOL, axis_weight=0.05)
+    if res.ok:
+        yield from motion.move_joints(kitchen, agent, [res.q], way[-1:])
+
+
+# A tall item hangs ~0.1 m below the hand: tilted by the transit tolerance (1.2 rad) its
+# bottom swings sideways into its neighbours, so a clear path keeps the hand nearly upright.
+CLEAR_TILT = 0.25    # rad
+MAX_JOINT_STEP = 0.5  # rad between consecutive keyframes 2 cm apart: more is a branch jump
+
+
+def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_ax, place,
+                    place_ax):
+    """The planned carry, or, if the item would hit another item on its way (one standing
+    or about to be put down: :mod:`simulator.clearance`), the lowest clear path (straight or
+    coming in from a side) that the arm can follow and that stays clear; the planned one
+    if there is none. Only for top-down picks and places (table and box), where concurrent
+    tasks put items in each other's way: one IK chain along the whole path, seeded
+    forwards, so no joint-space swing between two branches. Up to 9 IK chains, only when
+    the planned carry would hit."""
+    down = np.array([0.0, 0.0, -1.0])
+    if not (np.allclose(pick_ax, down) and np.allclose(place_ax, down)):
+        return planned
+    a, b = motion.entry_point(pick, pick_ax), motion.entry_point(place, place_ax)
+    legs = clearance.legs_of(pick, a, b, place)
+    if not clearance.collisions(kitchen, obj, planned[1], legs):
+        return planned
+    for way in clearance.detours(kitchen, obj, a, b, legs):
+        pts = np.concatenate([motion.line(pick, a), way[1:], motion.line(b, place)[1:]])
+        strict = _near(pts, pick) | _near(pts, place)
+        try:
+            qs = motion.ik_chain(kitchen, agent, pts, np.tile(down, (len(pts), 1)),
+                                 kitchen.arm_q(agent), strict, tilt=CLEAR_TILT)
+        except MotionError:
+            continue
+        steps = np.abs(np.diff(np.array([kitchen.arm_q(agent)] + qs), axis=0)).max(axis=1)
+        if steps.max() < MAX_JOINT_STEP and not clearance.collisions(kitchen, obj, pts, legs):
+            return qs, pts, len(qs)
+    return planned
 
 
 def _plan_carry(kitchen: Kitchen, agent: str, pts: np.ndarray, split: tuple[int, int],
@@ -175,10 +236,25 @@ def _carry_split(kitchen: Kitchen, obj: str, pick, pick_ax, place,
 HANDOVER_SURFACES = ("table",)
 
 
+# m around a raised surface kept free by an item put down next to it: the box's walls
+# (1 cm) stand outside its floor, and an item set down on one tips over into the box.
+RIM = 0.015
+
+
 def handover_point(kitchen: Kitchen, obj: str, xyz: np.ndarray) -> np.ndarray:
     """Where ``obj`` is put down between two agents below waypoint ``xyz`` (on the table);
-    MotionError if no handover surface is under it."""
-    return surface_point_under(kitchen, obj, xyz, HANDOVER_SURFACES)
+    MotionError if no handover surface is under it or the item would stand against a
+    surface raised above the table there (within RIM of it, e.g. the grocery box)."""
+    at = surface_point_under(kitchen, obj, xyz, HANDOVER_SURFACES)
+    spec = OBJECTS[obj]
+    bottom = at[2] - spec.height / 2
+    for s in kitchen.surfaces.values():
+        x0, x1, y0, y1 = s.rect
+        gap = np.hypot(max(x0 - at[0], 0.0, at[0] - x1), max(y0 - at[1], 0.0, at[1] - y1))
+        if bottom + 0.005 < s.z < bottom + spec.height and gap < spec.radius + RIM:
+            raise MotionError(f"handover point {np.round(at, 3).tolist()} is against "
+                              f"the {s.name}")
+    return at
 
 
 def surface_point_under(kitchen: Kitchen, obj: str, xyz: np.ndarray,

@@ -28,7 +28,7 @@ Step = Iterator[None]
 # stands at x = 0.16 on table_center (was 0.19, at M1's reach limit): from there M1 can carry
 # it a few cm to the right on the table, where M2 reaches it (kitchen-sim1 task 9, section 5).
 SLOTS: dict[str, dict[str, tuple[float, float]]] = {
-    "table_left": {"juice": (-0.585, -0.06), "milk": (-0.49, -0.06), "pasta": (-0.40, -0.05),
+    "table_left": {"juice": (-0.607, -0.06), "milk": (-0.494, -0.06), "pasta": (-0.40, -0.05),
                    "tomato": (-0.33, 0.12), "coffee": (-0.40, 0.20), "sugar": (-0.72, -0.06)},
     "table_center": {"tomato": (0.14, 0.17), "pasta": (0.16, 0.06), "milk": (0.16, 0.10),
                      "juice": (0.16, 0.10), "coffee": (0.16, 0.10), "sugar": (0.16, 0.10)},
@@ -144,18 +144,19 @@ TRANSIT_AXIS_TOL = 1.2   # rad: how far the hand may tilt between pick and place
 
 
 def ik_chain(kitchen: Kitchen, agent: str, points: np.ndarray, axes: np.ndarray,
-             q0: np.ndarray, strict: np.ndarray | None = None) -> list[np.ndarray]:
+             q0: np.ndarray, strict: np.ndarray | None = None,
+             tilt: float = TRANSIT_AXIS_TOL) -> list[np.ndarray]:
     """IK for every point, each seeded by the previous solution (one continuous branch).
 
     Points flagged in ``strict`` (default: all) need the exact approach axis; the others
-    (transit) accept up to ``TRANSIT_AXIS_TOL`` of tilt.
+    (transit) accept up to ``tilt`` rad of it.
     """
     model = kitchen.mounts[agent].model
     T = kitchen.base_transform(agent)
     strict = np.ones(len(points), bool) if strict is None else strict
     out, q = [], q0
     for pt, ax, st in zip(points, axes, strict):
-        kw = {} if st else {"axis_tol": TRANSIT_AXIS_TOL, "axis_weight": 0.05}
+        kw = {} if st else {"axis_tol": tilt, "axis_weight": 0.05}
         res = ik.solve(model, T, pt, ax, seed=q, iters=60, **kw)
         if not res.ok:  # near the workspace's edge: iterate longer
             res = ik.solve(model, T, pt, ax, seed=q, iters=300, **kw)
@@ -232,6 +233,12 @@ def grasp(kitchen: Kitchen, agent: str, obj: str) -> int:
                              physicsClientId=kitchen.cid)
     # a grip, not a weld: bounded force, so a blocked item slips instead of being flung
     p.changeConstraint(cid, maxForce=500.0, physicsClientId=kitchen.cid)
+    # What a robot holds moves with it, and robots do not collide with each other here (no
+    # inter-robot collision avoidance, see simulator.world): nor do two held items.
+    for other in kitchen.held:
+        p.setCollisionFilterPair(kitchen.objects[obj], kitchen.objects[other], -1, -1, 0,
+                                 physicsClientId=kitchen.cid)
+    kitchen.held[obj] = cid
     return cid
 
 
@@ -263,7 +270,17 @@ def reorient(kitchen: Kitchen, cid: int, hand_R_at_place: np.ndarray) -> None:
 
 
 def release(kitchen: Kitchen, cid: int) -> None:
+    obj = next((o for o, c in kitchen.held.items() if c == cid), None)
     p.removeConstraint(cid, physicsClientId=kitchen.cid)
+    if obj is None:
+        return
+    del kitchen.held[obj]
+    body = kitchen.objects[obj]
+    for other in kitchen.objects.values():
+        # a pair that overlaps now would be thrown apart: it stays without contact
+        if other != body and not p.getClosestPoints(body, other, 0.0,
+                                                    physicsClientId=kitchen.cid):
+            p.setCollisionFilterPair(body, other, -1, -1, 1, physicsClientId=kitchen.cid)
 
 
 def drive(kitchen: Kitchen, agent: str, s_to: float, speed: float) -> Step:

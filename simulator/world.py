@@ -43,6 +43,11 @@ class ObjectSpec:
         """Smallest horizontal extent: what the two-finger gripper must span."""
         return 2 * self.size[0] if self.shape == "cylinder" else min(self.size[:2])
 
+    @property
+    def radius(self) -> float:
+        """Horizontal bounding radius (about the vertical axis, any heading)."""
+        return self.size[0] if self.shape == "cylinder" else math.hypot(*self.size[:2]) / 2
+
 
 # Paper, section 5: sugar (green box), coffee (brown), tomato sauce can (red), pasta (blue),
 # milk carton (pale yellow), juice bottle (orange). Sizes/masses of common retail packs.
@@ -145,6 +150,10 @@ class Kitchen:
         self.cameras = {c.name: c for c in CAMERAS}
         self.base_xyz: dict[str, tuple[float, float, float]] = {
             a: m.base_xyz for a, m in self.mounts.items()}
+        # Where items being moved will be put down (object centre), set by the executor for
+        # its running tasks: other carries keep clear of these places too.
+        self.reserved: dict[str, np.ndarray] = {}
+        self.held: dict[str, int] = {}  # item -> its grasp constraint (simulator.motion.grasp)
 
     # -- building -----------------------------------------------------------------------
     def _box(self, half: tuple[float, float, float], pos: tuple[float, float, float],

@@ -147,7 +147,7 @@ def test_unreachable_handover_split_falls_back_to_the_assigned_agent(kitchen):
     def policy(task, waypoints, current, free, kitchen):
         if task["id"] != "7":
             return [(current, 0, len(waypoints) - 1)]
-        k = len(waypoints) // 2
+        k = len(waypoints) - 4  # on the table near the place, clear of the grocery box
         return [(current, 0, k), ("M2", k, len(waypoints) - 1)]  # M2 cannot reach the box side
 
     result = execute(schedule, problem, handover_policy=policy, kitchen=kitchen)

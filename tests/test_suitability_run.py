@@ -3,11 +3,12 @@ policy: kitchen-sim1 task 9 shared M1 → M2 on the table; in kitchen-sim2 M0 ca
 towards the centre and CAPDI takes over. Items still end where Table 3 says; hysteresis;
 determinism with the policy on."""
 import numpy as np
+import pybullet as p
 import pytest
 
 import planner
 from planner.scenario import scenario_dict, scenario_info
-from simulator.executor import execute
+from simulator.executor import execute, run
 from simulator.manipulation import reaches
 from simulator.motion import SLOTS
 from simulator.suitability.kitchen_policy import DEFAULT_HYSTERESIS, kitchen_handover_policy
@@ -18,12 +19,12 @@ FINAL = {"sugar": "left_cupboard_lower", "coffee": "left_cupboard_middle",
          "milk": "fridge", "juice": "fridge"}
 
 
-def execute_with_policy(scenario, hysteresis=DEFAULT_HYSTERESIS, tasks=None):
+def execute_with_policy(scenario, hysteresis=DEFAULT_HYSTERESIS, tasks=None, method="auction"):
     d = scenario_dict(scenario)
     if tasks is not None:
         d["tasks"] = [t for t in d["tasks"] if t["id"] in tasks]
     problem = planner.Problem.from_dict(d)
-    schedule = planner.plan(problem, method="auction")
+    schedule = planner.plan(problem, method=method)
     events = []
     result = execute(schedule, problem, on_event=events.append,
                      handover_policy=kitchen_handover_policy(scenario, hysteresis))
@@ -50,6 +51,17 @@ def test_every_item_still_ends_where_table3_says(run, request):
     assert result.ok, {t: (r.agents, r.error, r.notes) for t, r in result.records.items() if not r.ok}
     assert result.objects == FINAL
     assert handovers(result) >= 1
+
+
+def test_the_improved_sim2_schedule_executes_too():
+    # auction+improve (the service's default) orders and times sim2's tasks differently
+    # from the auction (in sim1 it keeps the auction's schedule): the milk was handed over
+    # against the grocery box's front wall and tipped into the box, shoving the juice and
+    # the coffee (3 tasks failed)
+    result, _ = execute_with_policy("kitchen-sim2", method="auction+improve")
+    assert result.objects == FINAL, {t: (r.agents, r.error) for t, r in result.records.items()
+                                     if not r.ok}
+    assert result.ok
 
 
 def test_sim1_task9_is_shared_m1_then_m2_on_the_table(sim1):
@@ -138,30 +150,41 @@ def paper_runs():
     return run
 
 
-@pytest.mark.parametrize("scenario", [
-    pytest.param("kitchen-sim1", marks=pytest.mark.xfail(strict=True, reason=(
-        "known defect: M1 puts the juice down on table_left while M0 carries the pasta "
-        "there; the pasta's descent knocks the juice off the table (carries are not "
-        "collision-checked against items put down after they were planned)"))),
-    "kitchen-sim2"])
+@pytest.mark.parametrize("scenario", ["kitchen-sim1", "kitchen-sim2"])
 def test_the_papers_own_schedules_execute(scenario, paper_runs):
+    # sim1's used to fail: M0 carried the milk over the juice in the box and tipped it, and
+    # the pasta's descent knocked the juice on table_left (carries planned before a
+    # neighbour arrived); now carries keep clear of standing items and reserved places
     result, _ = paper_runs(scenario)
     assert result.objects == FINAL, {t: (r.agents, r.error) for t, r in result.records.items()
                                      if not r.ok}
     assert result.ok
 
 
-def test_a_knocked_item_is_reported_with_the_tasks_running_then(paper_runs):
-    # the defect above, as the executor reports it: the juice, put down on table_left by
-    # task 12, is knocked while task 7 (M0, the pasta to table_left) runs
-    result, events = paper_runs("kitchen-sim1")
-    knocked = [d for d in result.disturbances if d["object"] == "juice"]
-    assert knocked and "7" in knocked[0]["tasks"] and "12" not in knocked[0]["tasks"]
-    first = knocked[0]
+def test_a_knocked_item_is_reported_with_the_tasks_running_then():
+    # the sugar is thrown out of the grocery box while M0 carries the pasta (task 7)
+    d = scenario_dict("kitchen-sim1")
+    d["tasks"] = [{**t, "predecessors": []} for t in d["tasks"] if t["id"] == "7"]
+    problem = planner.Problem.from_dict(d)
+    kitchen = Kitchen("kitchen-sim1")
+    events = []
+    try:
+        for ev in run(planner.plan(problem, method="auction"), problem, kitchen=kitchen):
+            events.append(ev)
+            if ev["event"] == "object_grasped":
+                p.resetBaseVelocity(kitchen.objects["sugar"], [0.0, -1.5, 1.0],
+                                    physicsClientId=kitchen.cid)
+    finally:
+        kitchen.close()
+    result = events[-1]["result"]
+    (first, *_) = [d for d in result.disturbances if d["object"] == "sugar"]
+    assert first["tasks"] == ["7"]
     assert np.linalg.norm(np.subtract(first["position"], first["from"])) > 0.05
+    assert first["from"] == pytest.approx([-0.94, 0.14, 0.84], abs=0.01)  # where it stood
     assert [e for e in events if e["event"] == "object_disturbed"] == [
         {"event": "object_disturbed", **d} for d in result.disturbances]
-    assert result.records["13"].ok is False  # M1 then cannot pick it up for the fridge
+    assert all(d["object"] == "sugar" for d in result.disturbances)
+    assert result.records["7"].ok  # the pasta still arrives
 
 
 def test_deterministic_with_the_policy_on(sim1):

@@ -121,8 +121,10 @@ def kitchen_handover_policy(scenario: str = "kitchen-sim1",
         values = phi_from_configs(agents, configs, ITEMS[name], starts)
         reach: dict[tuple[str, int], bool] = {}
         ends = (at[0], at[-1])
+        # items standing, and places where running tasks will put theirs
         others = [kitchen.object_pose(o)[0] for o in kitchen.objects
                   if o != name and kitchen.surface_of(o) is not None]
+        others += [xyz for o, xyz in kitchen.reserved.items() if o != name]
 
         def can_hand_over(i: int, giver: str, taker: str) -> bool:
             if put_down[i] is None or min(np.linalg.norm(put_down[i][:2] - e[:2])
