@@ -58,8 +58,9 @@ def footprint(kitchen: Any, name: str) -> Footprint:
     return Footprint((spec.size[0] / 2, spec.size[1] / 2), yaw)
 
 
-def obstacles(kitchen: Any, obj: str) -> list[Obstacle]:
-    """Every other item standing on a surface, and every reserved put-down place."""
+def obstacles(kitchen: Any, obj: str, reserved: bool = True) -> list[Obstacle]:
+    """Every other item standing on a surface (a carried one moves away), and every
+    reserved put-down place unless ``reserved`` is False."""
     out = []
     for other in kitchen.objects:
         if other == obj:
@@ -67,7 +68,7 @@ def obstacles(kitchen: Any, obj: str) -> list[Obstacle]:
         places = []
         if kitchen.surface_of(other) is not None:
             places.append(np.asarray(kitchen.object_pose(other)[0], float))
-        if other in kitchen.reserved:
+        if reserved and other in kitchen.reserved:
             places.append(np.asarray(kitchen.reserved[other], float))
         shape = footprint(kitchen, other)
         out += [Obstacle(other, p[:2], float(p[2]) + OBJECTS[other].height / 2, shape)

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 import numpy as np
 import pybullet as p
 
-from simulator import ik
+from simulator import clearance, ik
 from simulator.reach import DOWN, INTO_WALL
 from simulator.world import DOOR_OPEN, DT, OBJECTS, Kitchen
 
@@ -130,13 +130,10 @@ def clearance_z(kitchen: Kitchen, obj: str, a: np.ndarray, b: np.ndarray,
     top = 0.0
     a2, b2 = a[:2], b[:2]
     ab = b2 - a2
-    for other in kitchen.objects:
-        if other == obj or kitchen.surface_of(other) is None:  # carried items move away
-            continue
-        pos, _ = kitchen.object_pose(other)
-        t = float(np.clip(np.dot(pos[:2] - a2, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
-        if np.linalg.norm(a2 + ab * t - pos[:2]) < margin:
-            top = max(top, pos[2] + OBJECTS[other].height / 2)
+    for o in clearance.obstacles(kitchen, obj, reserved=False):
+        t = float(np.clip(np.dot(o.xy - a2, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
+        if np.linalg.norm(a2 + ab * t - o.xy) < margin:
+            top = max(top, o.top)
     return top + 0.02 + OBJECTS[obj].height / 2 if top > 0 else 0.0
 
 

@@ -14,11 +14,16 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
-def test_plan_file_prints_schedule_json(tmp_path, capsys):
-    d = random_problem(10, 3, seed=4)
+def problem_file(tmp_path, d: dict) -> str:
     f = tmp_path / "p.json"
     f.write_text(json.dumps(d))
-    assert main(["plan", str(f), "--method", "auction"]) == 0
+    return str(f)
+
+
+def test_plan_file_prints_schedule_json(tmp_path, capsys):
+    d = random_problem(10, 3, seed=4)
+    f = problem_file(tmp_path, d)
+    assert main(["plan", f, "--method", "auction"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "auction" and violations(d, out) == []
 
@@ -26,9 +31,7 @@ def test_plan_file_prints_schedule_json(tmp_path, capsys):
 def test_bad_problem_exits_2_with_the_field_and_no_traceback(tmp_path):
     d = random_problem(4, 2, seed=1)
     d["tasks"][2]["duration"] = -3
-    f = tmp_path / "bad.json"
-    f.write_text(json.dumps(d))
-    proc = run_cli(str(f))
+    proc = run_cli(problem_file(tmp_path, d))
     assert proc.returncode == 2
     assert "tasks.2.duration: negative duration -3" in proc.stderr
     assert "Traceback" not in proc.stderr and proc.stdout == ""
@@ -79,11 +82,10 @@ def test_time_limit_must_be_positive(capsys, limit):
 
 def test_cut_search_is_reported_as_truncated(tmp_path, capsys):
     d = random_problem(60, 6, seed=2)
-    f = tmp_path / "p.json"
-    f.write_text(json.dumps(d))
-    assert main(["plan", str(f), "--time-limit", "1e-9"]) == 0
+    f = problem_file(tmp_path, d)
+    assert main(["plan", f, "--time-limit", "1e-9"]) == 0
     cut = json.loads(capsys.readouterr().out)
     assert cut["truncated"] is True and violations(d, cut) == []
-    assert main(["plan", str(f)]) == 0
+    assert main(["plan", f]) == 0
     full = json.loads(capsys.readouterr().out)
     assert full["truncated"] is False and full["makespan"] <= cut["makespan"] + 1e-9

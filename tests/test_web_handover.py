@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from test_clients_support import Service, seeded_copy
-from test_web_page import CHROMIUM, SERVICE, browser  # noqa: F401
+from test_web_page import CHROMIUM, SERVICE, browser, open_page  # noqa: F401
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="chromium is not installed")
 
@@ -26,14 +26,7 @@ def physics_service(tmp_path_factory):
 
 
 def test_live_gantt_splits_the_handed_over_task(browser, physics_service):  # noqa: F811
-    context = browser.new_context(viewport={"width": 1280, "height": 1100})
-    page = context.new_page()
-    page.set_default_timeout(120_000)
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
-    try:
-        page.goto(physics_service.url + "/")
-        page.wait_for_selector("body[data-ready=yes]")
+    with open_page(browser, physics_service.url, timeout=120_000) as page:
         page.fill("#token", physics_service.token)
         page.click("#token-form button")
         page.click(f"[data-service={SERVICE}] button.request")
@@ -45,6 +38,3 @@ def test_live_gantt_splits_the_handed_over_task(browser, physics_service):  # no
         assert [robot for robot, _ in segments] == ["M1", "M2"]
         assert all("done" in classes for _, classes in segments)
         assert page.query_selector("#gantt .handover-link") is not None
-    finally:
-        context.close()
-    assert errors == []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -36,19 +37,30 @@ def browser():
             b.close()
 
 
-@pytest.fixture
-def page(browser, service):
-    context = browser.new_context(viewport={"width": 1280, "height": 1100})
+@contextmanager
+def open_page(browser, url: str, *, height: int = 1100, timeout: int = 90_000):
+    """The service's web page at ``url``, loaded and ready; on leaving, its browser context
+    is closed and the test fails if the page raised an uncaught script error. ``timeout``
+    (ms) is generous: the machine running the suite may be loaded."""
+    context = browser.new_context(viewport={"width": 1280, "height": height})
     page = context.new_page()
-    page.set_default_timeout(90_000)  # generous: the machine running the suite may be loaded
+    page.set_default_timeout(timeout)
     errors: list[str] = []
     page.on("pageerror", lambda exc: errors.append(str(exc)))
-    page.goto(service.url + "/")
-    page.wait_for_selector("body[data-ready]")
-    assert page.get_attribute("body", "data-ready") == "yes"
-    yield page
-    context.close()
+    try:
+        page.goto(url + "/")
+        page.wait_for_selector("body[data-ready]")
+        assert page.get_attribute("body", "data-ready") == "yes"
+        yield page
+    finally:
+        context.close()
     assert errors == []  # no uncaught script error on the page
+
+
+@pytest.fixture
+def page(browser, service):
+    with open_page(browser, service.url) as page:
+        yield page
 
 
 def test_kitchen_shows_what_the_knowledge_base_says(page, service):

@@ -17,7 +17,7 @@ import pytest
 from clients.client import CassiaClient, CassiaError
 from server.schemas.suitability import Building
 from test_clients_support import free_port, seeded_copy
-from test_web_page import CHROMIUM, browser  # noqa: F401  (the module's browser fixture)
+from test_web_page import CHROMIUM, browser, open_page  # noqa: F401  (the module's browser fixture)
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="chromium is not installed")
 STARTUP_S = 60
@@ -56,17 +56,8 @@ def url(tmp_path_factory):
 
 @pytest.fixture
 def page(browser, url):  # noqa: F811
-    context = browser.new_context(viewport={"width": 1280, "height": 1400})
-    page = context.new_page()
-    page.set_default_timeout(90_000)
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
-    page.goto(url + "/")
-    page.wait_for_selector("body[data-ready]")
-    assert page.get_attribute("body", "data-ready") == "yes"
-    yield page
-    context.close()
-    assert errors == []
+    with open_page(browser, url, height=1400) as page:
+        yield page
 
 
 def image_data(page) -> str:

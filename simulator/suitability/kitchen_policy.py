@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from simulator import clearance
 from simulator.layout import scenario_data
 from simulator.manipulation import handover_point, reach_config, reaches
 from simulator.motion import MotionError
@@ -122,15 +123,13 @@ def kitchen_handover_policy(scenario: str = "kitchen-sim1",
         reach: dict[tuple[str, int], bool] = {}
         ends = (at[0], at[-1])
         # items standing, and places where running tasks will put theirs
-        others = [kitchen.object_pose(o)[0] for o in kitchen.objects
-                  if o != name and kitchen.surface_of(o) is not None]
-        others += [xyz for o, xyz in kitchen.reserved.items() if o != name]
+        others = [o.xy for o in clearance.obstacles(kitchen, name)]
 
         def can_hand_over(i: int, giver: str, taker: str) -> bool:
             if put_down[i] is None or min(np.linalg.norm(put_down[i][:2] - e[:2])
                                           for e in ends) < MIN_CARRY:
                 return False
-            if any(np.linalg.norm(put_down[i][:2] - o[:2]) < CLEAR_OF_ITEMS for o in others):
+            if any(np.linalg.norm(put_down[i][:2] - xy) < CLEAR_OF_ITEMS for xy in others):
                 return False  # another item stands there
             for a in (giver, taker):
                 if (a, i) not in reach:
