@@ -17,8 +17,8 @@
   capable sets and the whole team. O(sets * (V * R + L^2)) for L locations.
 
 Distances are Euclidean as in the problem, except that when locations mix 2-D and 3-D
-coordinates they are taken in the plane (the planner measures mixed pairs that way, and
-only one consistent metric keeps the triangle inequality that the entry bound needs).
+coordinates they are all taken in the plane (as ``timing.TravelTable`` measures them: one
+consistent metric keeps the triangle inequality that the entry bound needs).
 """
 from __future__ import annotations
 

@@ -29,6 +29,8 @@ DEFAULT_TIME_LIMIT_S = 10.0
 # Travel needs one ordering literal per pair of tasks a mobile robot could do; past this
 # the model alone takes longer to build than any time limit a caller would give.
 MAX_ORDER_PAIRS = 200_000
+# CP-SAT's variables are 64-bit integers; keep every time (in ms) well inside that range.
+MAX_HORIZON_MS = 2 ** 61
 
 
 def check_size(problem: Problem) -> None:
@@ -41,6 +43,18 @@ def check_size(problem: Problem) -> None:
     if pairs > MAX_ORDER_PAIRS:
         raise RuntimeError(f"method 'exact': the model would need {pairs} travel ordering pairs "
                            f"(limit {MAX_ORDER_PAIRS}); use 'auction+improve' for this size")
+    # No plan's makespan exceeds the latest release plus, per task, its longest duration and
+    # the longest travel hop (times add up along a chain of distinct tasks).
+    coords = list(problem.locations.values())
+    span = [max((c[j] for c in coords if len(c) > j), default=0.0)
+            - min((c[j] for c in coords if len(c) > j), default=0.0) for j in range(3)]
+    hop = max([0.0] + [math.hypot(*span) / r.speed for r in problem.robots if r.mobile])
+    horizon = max([0.0] + [t.release for t in problem.tasks]) + hop + sum(
+        max(d.values()) + hop for d in problem.durations)
+    if horizon * SCALE > MAX_HORIZON_MS:
+        raise RuntimeError(f"method 'exact': times up to {horizon:.3g} s do not fit CP-SAT's "
+                           f"integer milliseconds (limit {MAX_HORIZON_MS / SCALE:.3g} s); use "
+                           f"'auction+improve' for this problem")
 
 
 def solve_exact(problem: Problem, incumbent: list[list[int]], travel: TravelTable | None = None,
@@ -109,7 +123,7 @@ def solve_exact(problem: Problem, incumbent: list[list[int]], travel: TravelTabl
     solver.parameters.max_time_in_seconds = (DEFAULT_TIME_LIMIT_S if time_limit_s is None
                                              else time_limit_s)
     solver.parameters.num_workers = workers
-    solver.parameters.random_seed = seed
+    solver.parameters.random_seed = seed % 2 ** 31  # CP-SAT takes a 32-bit seed
     status = solver.Solve(model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         # Unknown within the time limit, or infeasible (deadlines): keep the incumbent.

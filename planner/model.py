@@ -141,7 +141,14 @@ class Problem:
         robot = self.robots[k]
         if not robot.mobile or a == b:
             return 0.0
-        return math.dist(self.locations[a], self.locations[b]) / robot.speed
+        p, q = self.locations[a], self.locations[b]
+        if self._mixed_dimensions:  # one metric for all pairs: the plane (see TravelTable)
+            p, q = p[:2], q[:2]
+        return math.dist(p, q) / robot.speed
+
+    @cached_property
+    def _mixed_dimensions(self) -> bool:
+        return len({len(c) for c in self.locations.values()}) > 1
 
 
 def can_do(robot: Robot, task: Task) -> bool:
@@ -152,7 +159,21 @@ def can_do(robot: Robot, task: Task) -> bool:
 
 # -- validation --------------------------------------------------------------------------
 def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    if not isinstance(x, (int, float)) or isinstance(x, bool):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an int too large for a float (JSON allows any digits)
+        return False
+
+
+def _show(x: Any) -> str:
+    """``repr`` for an error message, kept short (a huge JSON int has hundreds of digits)."""
+    try:
+        text = repr(x)
+    except ValueError:  # int beyond Python's digit limit for str()
+        return "a number too large"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _is_name(x: Any) -> bool:
@@ -242,14 +263,45 @@ def _parse(data: Any) -> Problem:
             continue
         if t.deadline is not None:
             fastest = min(t.durations.get(r.id, t.duration) for r in able)
-            if t.release + fastest > t.deadline:
+            # Same tolerance as the late check of a schedule: 0.1 + 0.2 > 0.3 in floats.
+            if t.release + fastest > t.deadline + 1e-6:
                 err(["tasks", i, "deadline"],
                     f"task {t.id!r} cannot meet its deadline {t.deadline}: release {t.release} "
                     f"+ fastest duration {fastest} is later")
     if errors:
         raise ProblemError(list(errors))
+    _check_horizon(locations, robots, tasks, err)
+    if errors:
+        raise ProblemError(list(errors))
     meta = {k: data[k] for k in PROBLEM_METADATA if k in data}
     return Problem(locations=locations, robots=tuple(robots), tasks=tuple(tasks), metadata=meta)
+
+
+def _check_horizon(locations: dict, robots: list[Robot], tasks: list[Task], err) -> None:
+    """Every time of a schedule is the latest release (or travel from a start location) plus
+    durations and travel along a chain of distinct tasks, so this sum bounds them all; it
+    must stay a finite float (each number may be finite while their sum is not)."""
+    coords = list(locations.values())
+    # Longest possible distance: the bounding box's diagonal (mixed 2-D / 3-D pairs are
+    # measured in the plane, which is no longer).
+    span = [max((c[j] for c in coords if len(c) > j), default=0.0)
+            - min((c[j] for c in coords if len(c) > j), default=0.0) for j in range(3)]
+    longest = math.hypot(*span)
+    hop = 0.0
+    for k, r in enumerate(robots):
+        if r.mobile:
+            if not math.isfinite(longest / r.speed):
+                err(["robots", k, "speed"],
+                    f"travel times of robot {r.id!r} overflow: distances / speed {r.speed} "
+                    f"exceed the float range")
+                return
+            hop = max(hop, longest / r.speed)
+    total = max([0.0] + [t.release for t in tasks]) + hop
+    for t in tasks:
+        total += max([t.duration, *t.durations.values()]) + hop
+    if not math.isfinite(total):
+        err(["tasks"], "durations, releases and travel times add up past the float range "
+                       "(about 1.8e308 s); use smaller numbers")
 
 
 def _unique_ids(kind: str, ids: list[str], err) -> set[str]:
@@ -279,7 +331,7 @@ def _parse_robot(i: int, r: Any, err) -> Robot | None:
         err(loc + ["location"], "required: a location name")
     speed = r.get("speed", 0.0)
     if not _is_number(speed) or speed < 0:
-        err(loc + ["speed"], f"must be a number >= 0, got {speed!r}")
+        err(loc + ["speed"], f"must be a number >= 0, got {_show(speed)}")
     reach = r.get("reach")
     if reach is not None and not (isinstance(reach, list) and all(_is_name(x) for x in reach)):
         err(loc + ["reach"], "must be a list of location names")
@@ -307,7 +359,7 @@ def _parse_task(i: int, t: Any, err) -> Task | None:
         err(loc + ["location"], "required: a location name")
     dur = t.get("duration")
     if not _is_number(dur):
-        err(loc + ["duration"], f"required: a number of seconds, got {dur!r}")
+        err(loc + ["duration"], f"required: a number of seconds, got {_show(dur)}")
     elif dur < 0:
         err(loc + ["duration"], f"negative duration {dur}")
     preds = t.get("predecessors", [])
@@ -321,15 +373,15 @@ def _parse_task(i: int, t: Any, err) -> Task | None:
     else:
         for rid, d in overrides.items():
             if not _is_number(d):
-                err(loc + ["durations", rid], f"must be a number of seconds, got {d!r}")
+                err(loc + ["durations", rid], f"must be a number of seconds, got {_show(d)}")
             elif d < 0:
                 err(loc + ["durations", rid], f"negative duration {d}")
     release = t.get("release", 0.0)
     if not _is_number(release) or release < 0:
-        err(loc + ["release"], f"must be a number >= 0, got {release!r}")
+        err(loc + ["release"], f"must be a number >= 0, got {_show(release)}")
     deadline = t.get("deadline")
     if deadline is not None and not _is_number(deadline):
-        err(loc + ["deadline"], f"must be a number, got {deadline!r}")
+        err(loc + ["deadline"], f"must be a number, got {_show(deadline)}")
     if len(err.__self__) > n_before:
         return None
     meta = {k: t[k] for k in TASK_METADATA if k in t}

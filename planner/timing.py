@@ -22,11 +22,16 @@ class TravelTable:
         self.task_loc = [self.loc[t.location] for t in problem.tasks]
         self.home = [self.loc[r.location] for r in problem.robots]
         coords = [problem.locations[n] for n in names]
+        if len({len(c) for c in coords}) > 1:
+            # Locations mix 2-D and 3-D: measure every pair in the plane. Measuring only the
+            # mixed pairs there broke the triangle inequality (a detour through a 2-D point
+            # beat the straight 3-D line), which the auction's insertion formula, exact
+            # mode's pairwise travel constraints and the lower bounds all rely on.
+            coords = [c[:2] for c in coords]
         self.table: list[list[list[float]] | None] = []
         for r in problem.robots:
             if r.speed > 0:
-                self.table.append([[math.dist(a, b) / r.speed if len(a) == len(b) else
-                                    math.dist(a[:2], b[:2]) / r.speed for b in coords]
+                self.table.append([[math.dist(a, b) / r.speed for b in coords]
                                    for a in coords])
             else:
                 self.table.append(None)

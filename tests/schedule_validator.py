@@ -5,7 +5,8 @@ a schedule is valid when every task is done exactly once, by a robot that has it
 capability and reaches its location, for its (possibly per-robot) duration, not before its
 release, after all its predecessors, with each robot doing one task at a time and mobile
 robots (speed > 0) travelling Euclidean distance / speed from their start location and
-between consecutive tasks (in the plane when one location is 2-D and the other 3-D).
+between consecutive tasks (every distance in the plane when the problem mixes 2-D and 3-D
+locations: one metric, so the triangle inequality holds).
 Deadlines may be missed only if the schedule reports exactly those tasks as ``late`` (and
 ``feasible`` false); the per-robot ``sequences`` must list each robot's tasks in the order
 of the rows, and the exported STN must hold at its earliest times, which must be the rows'.
@@ -23,6 +24,7 @@ def violations(problem: dict, schedule: dict) -> list[str]:
     robots = {r["id"]: r for r in problem["robots"]}
     tasks = {t["id"]: t for t in problem["tasks"]}
     locs = problem["locations"]
+    mixed = len({len(c) for c in locs.values()}) > 1  # 2-D and 3-D: all in the plane
     rows = schedule["assignments"]
     by_task: dict[str, dict] = {}
     for row in rows:
@@ -61,7 +63,7 @@ def violations(problem: dict, schedule: dict) -> list[str]:
                        f"{[r['task'] for r in mine]}")
         for row in mine:
             there = tasks[row["task"]]["location"]
-            move = _dist(locs[here], locs[there]) / speed if speed > 0 else 0.0
+            move = _dist(locs[here], locs[there], mixed) / speed if speed > 0 else 0.0
             if row["start"] < free + move - TOL:
                 out.append(f"{rid} cannot start task {row['task']} at {row['start']}: busy or "
                            f"travelling until {free + move}")
@@ -87,8 +89,8 @@ def violations(problem: dict, schedule: dict) -> list[str]:
     return out
 
 
-def _dist(a: list, b: list) -> float:
-    if len(a) != len(b):
+def _dist(a: list, b: list, mixed: bool) -> float:
+    if mixed:
         a, b = a[:2], b[:2]
     return math.dist(a, b)
 

@@ -89,3 +89,26 @@ def test_cut_search_is_reported_as_truncated(tmp_path, capsys):
     assert main(["plan", f]) == 0
     full = json.loads(capsys.readouterr().out)
     assert full["truncated"] is False and full["makespan"] <= cut["makespan"] + 1e-9
+
+
+@pytest.mark.parametrize("content, words", [
+    ("[" * 100_000, "nested too deeply"),  # json.loads raised RecursionError
+    ('{"locations": {"a": [1' + "0" * 5000 + ", 0]}}", "too many digits"),  # ValueError
+    ('{"locations": {"a": [0, 0]}, "robots": [{"id": "r", "capabilities": ["c"], '
+     '"location": "a"}], "tasks": [{"id": "x", "capability": "c", "location": "a", '
+     '"duration": 1' + "0" * 400 + "}]}", "tasks.0.duration: required: a number"),  # OverflowError
+])
+def test_pathological_json_exits_2_with_one_line(tmp_path, capsys, content, words):
+    f = tmp_path / "x.json"
+    f.write_text(content)
+    assert main(["plan", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and len(err) < 300
+
+
+def test_control_characters_in_a_field_name_stay_on_one_line(tmp_path, capsys):
+    d = random_problem(2, 1, seed=0)
+    d["bad\nkey"] = 1
+    assert main(["plan", problem_file(tmp_path, d)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad\\nkey: unknown field" in err

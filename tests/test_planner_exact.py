@@ -115,3 +115,52 @@ def test_exact_refuses_a_model_too_big_to_build():
                    for i in range(700)]}
     with pytest.raises(RuntimeError, match="auction\\+improve"):
         plan(Problem.from_dict(d), "exact", time_limit_s=1)
+
+
+def test_exact_refuses_times_beyond_cp_sat_integers():
+    # 2 x 1e16 s = 2e19 ms overflows CP-SAT's int64 variables (was a TypeError).
+    d = identical([1e16, 1e16], robots=1)
+    with pytest.raises(RuntimeError, match="auction\\+improve"):
+        plan(Problem.from_dict(d), "exact", time_limit_s=1)
+    s = plan(Problem.from_dict(identical([1e12, 1e12], robots=1)), "exact", time_limit_s=1)
+    assert s.makespan == pytest.approx(2e12)
+
+
+def test_exact_accepts_any_integer_seed():
+    # CP-SAT's random_seed is 32-bit; a larger seed was a TypeError.
+    d = identical([3, 2, 2])
+    s = plan(Problem.from_dict(d), "exact", time_limit_s=2, seed=2 ** 40)
+    assert s.makespan == pytest.approx(4) and violations(d, s.to_dict()) == []
+
+
+def test_mixed_2d_3d_locations_keep_the_triangle_inequality():
+    # Mixed pairs were measured in the plane but 3-D pairs in space, so r0's detour
+    # loc3 (3-D) -> loc2 (2-D) -> loc0 (3-D) took 12.8 + 57.2 s against 74.1 s straight:
+    # greedy found 69.96 s while exact mode's pairwise travel constraints "proved" 74.1 s
+    # and returned 74.1 s (found by a brute-force audit).
+    d = {"locations": {"loc0": [12.965, -16.67, 7.38], "loc1": [16.52, -8.874, -12.157],
+                       "loc2": [-15.554, -14.701], "loc3": [-19.974, -19.32, -9.381],
+                       "loc4": [-13.73, 17.355], "loc5": [-15.939, -5.957]},
+         "robots": [{"id": "r0", "capabilities": ["carry", "grasp", "manipulate", "move"],
+                     "location": "loc3", "speed": 0.5},
+                    {"id": "r1", "capabilities": ["manipulate", "push"], "location": "loc5",
+                     "speed": 1.0},
+                    {"id": "r2", "capabilities": ["carry", "move", "sense"], "location": "loc3",
+                     "speed": 1.0, "reach": ["loc1", "loc2", "loc3", "loc4"]}],
+         "tasks": [{"id": "t3", "capability": "push", "duration": 0.001, "location": "loc1",
+                    "release": 34},
+                   {"id": "t1", "capability": "manipulate", "duration": 0.001, "location": "loc2"},
+                   {"id": "t2", "capability": "move", "duration": 0.0001, "location": "loc3",
+                    "durations": {"r2": 4.551280382907484e-05}},
+                   {"id": "t4", "capability": "move", "duration": 0.0001, "location": "loc0"},
+                   {"id": "t0", "capability": "sense", "duration": 0.001, "location": "loc2"}]}
+    p = Problem.from_dict(d)
+    names = list(d["locations"])
+    for a, b, c in itertools.permutations(names, 3):  # one metric for every pair
+        assert p.travel(0, a, c) <= p.travel(0, a, b) + p.travel(0, b, c) + 1e-9
+    schedules = {m: plan(p, m, time_limit_s=5) for m in ("greedy", "auction+improve", "exact")}
+    best = min(s.makespan for s in schedules.values())
+    assert schedules["exact"].makespan <= best + 1e-6
+    for s in schedules.values():
+        assert s.lower_bound <= best + 1e-6
+        assert violations(d, s.to_dict()) == []

@@ -137,3 +137,46 @@ def test_kitchen_metadata_passes_through():
     capdi = next(r for r in d["robots"] if r["id"] == "CAPDI")
     assert capdi["kind"] == "MobileManipulator" and len(capdi["base"]) == 3
     assert Problem.from_dict(d) == p
+
+
+@pytest.mark.parametrize("path", [("tasks", 0, "duration"), ("tasks", 0, "release"),
+                                  ("tasks", 0, "deadline"), ("robots", 1, "speed")])
+def test_integer_too_large_for_a_float_is_a_problem_error(path):
+    # JSON allows any number of digits; math.isfinite(10**400) raises OverflowError.
+    d = base()
+    d[path[0]][path[1]][path[2]] = 10 ** 400
+    e = error_of(d)
+    assert e.errors[0]["loc"] == list(path) and len(str(e)) < 200
+    d = base()
+    d["tasks"][0]["durations"] = {"R": -10 ** 5000}  # beyond Python's int str() limit too
+    assert error_of(d).errors[0]["loc"] == ["tasks", 0, "durations", "R"]
+    d = base()
+    d["locations"]["b"] = [10 ** 400, 0, 0]
+    assert error_of(d).errors[0]["loc"] == ["locations", "b"]
+
+
+def test_times_that_overflow_a_float_are_a_problem_error():
+    # Each number is finite, but the schedule's times would be inf (1e308 + 1e308).
+    d = base()
+    d["tasks"][0]["duration"] = d["tasks"][1]["duration"] = 1e308
+    e = error_of(d)
+    assert e.errors[0]["loc"] == ["tasks"] and "float range" in str(e)
+    d = base()
+    d["robots"][1]["speed"] = 1e-320  # 5 m / 1e-320 m/s = inf s
+    assert error_of(d).errors[0]["loc"] == ["robots", 1, "speed"]
+    d = base()
+    d["tasks"][0]["duration"] = 1e308  # one huge task alone still plans
+    assert Problem.from_dict(d).tasks[0].duration == 1e308
+
+
+def test_deadline_exactly_release_plus_duration_is_accepted_despite_rounding():
+    # 0.1 + 0.2 == 0.30000000000000004 > 0.3: a feasible task was rejected.
+    d = base()
+    d["tasks"][0].update(release=0.1, duration=0.2, deadline=0.3)
+    d["tasks"][1].update(duration=0.2)
+    p = Problem.from_dict(d)
+    from planner import plan
+    s = plan(p, "auction")
+    assert s.feasible and s.assignments[0].finish == pytest.approx(0.3)
+    d["tasks"][0]["deadline"] = 0.29
+    assert error_of(d).errors[0]["loc"] == ["tasks", 0, "deadline"]

@@ -52,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     except ProblemError as exc:
         for err in exc.errors:
             where = ".".join(str(part) for part in err["loc"]) or "(problem)"
-            print(f"cassia plan: {args.problem}: {where}: {err['msg']}", file=sys.stderr)
+            print(_one_line(f"cassia plan: {args.problem}: {where}: {err['msg']}"),
+                  file=sys.stderr)
         return 2
     except _BadFile as exc:
         print(f"cassia plan: {exc}", file=sys.stderr)
@@ -83,6 +84,11 @@ class _BadFile(Exception):
     pass
 
 
+def _one_line(text: str) -> str:
+    """Escape control characters (ids and keys may contain newlines): one error, one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _read(path: str) -> Problem:
     try:
         text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
@@ -94,6 +100,10 @@ def _read(path: str) -> Problem:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise _BadFile(f"{path}: not JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise _BadFile(f"{path}: not a usable JSON problem: nested too deeply") from None
+    except ValueError:  # an integer beyond Python's 4,300-digit conversion limit
+        raise _BadFile(f"{path}: not a usable JSON problem: a number has too many digits") from None
     return Problem.from_dict(data)
 
 
