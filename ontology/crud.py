@@ -126,6 +126,12 @@ def build(kb, kind: str, data: Mapping, pending: set = frozenset()) -> tuple[URI
         if not parents:
             raise KnowledgeError("a capability needs parents (e.g. ['Operation'])",
                                  term="parents")
+        for parent in parents if isinstance(parents, (list, tuple)) else ():
+            if isinstance(parent, str) and terms.is_subclass(kb, terms.cls(parent, "parents"),
+                                                             subject):
+                raise KnowledgeError(f"parents: {parent!r} is {ident!r} or one of its "
+                                     "subcapabilities; the hierarchy cannot have a cycle",
+                                     term="parents")
     else:
         subject = terms.individual(terms.check_id(ident))
         klass = terms.cls(data.get("type") or terms.local(spec["root"]))
@@ -217,9 +223,11 @@ def create(kb, kind: str, data: Mapping) -> dict:
         raise KnowledgeError(f"id {data['id']!r} is already the name of something else",
                              term="id")
     _, triples = build(kb, kind, data)
-    kb.add_triples(triples, graph=_graph(kind))
+    with kb._write():  # the read-back fails if the record is broken: then nothing is written
+        kb.add_triples(triples, graph=_graph(kind))
+        record = get(kb, kind, data["id"])
     kb.stale = True
-    return get(kb, kind, data["id"])
+    return record
 
 
 def update(kb, kind: str, ident: str, changes: Mapping) -> dict:
@@ -227,9 +235,11 @@ def update(kb, kind: str, ident: str, changes: Mapping) -> dict:
     current = get(kb, kind, ident)
     merged = {**current, **dict(changes), "id": ident}
     _, triples = build(kb, kind, merged)
-    kb.add_triples(triples, graph=_graph(kind), remove=_removals(kb, kind, ident))
+    with kb._write():  # the read-back fails if the record broke: then nothing is written
+        kb.add_triples(triples, graph=_graph(kind), remove=_removals(kb, kind, ident))
+        record = get(kb, kind, ident)
     kb.stale = True
-    return get(kb, kind, ident)
+    return record
 
 
 def delete(kb, kind: str, ident: str) -> None:
@@ -237,6 +247,20 @@ def delete(kb, kind: str, ident: str) -> None:
     get(kb, kind, ident)
     kb.add_triples([], graph=_graph(kind), remove=_removals(kb, kind, ident, refs=True))
     kb.stale = True
+
+
+def users(kb, kind: str, ident: str, limit: int = 5) -> list[str]:
+    """What an asserted triple ties to a capability: its subclasses, the actors that have it,
+    the tasks and skills that require it (local names, at most ``limit``). Deleting a
+    capability in use would orphan them: the offers could no longer be computed. Other kinds
+    have no users: deleting one removes every reference to it."""
+    if kind != "capability":
+        return []
+    subject = _subject(kind, ident)
+    rows = kb.query("SELECT DISTINCT ?x WHERE { GRAPH ?g { ?x ?p ?c } FILTER(?x != ?c) } "
+                    f"LIMIT {int(limit)}", named_graph_uris=[ONTOLOGY_GRAPH, INSTANCES_GRAPH],
+                    init_bindings={"c": subject})
+    return sorted(terms.local(r[0]) if isinstance(r[0], URIRef) else str(r[0]) for r in rows)
 
 
 def _removals(kb, kind: str, ident: str, refs: bool = False) -> list:
@@ -318,4 +342,5 @@ def list_(kb, kind: str) -> list[dict]:
     return [get(kb, kind, i) for i in ids]
 
 
-__all__ = ["KINDS", "build", "create", "get", "update", "delete", "list_", "exists"]
+__all__ = ["KINDS", "build", "create", "get", "update", "delete", "list_", "exists",
+           "users"]

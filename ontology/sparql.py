@@ -15,7 +15,8 @@ import re
 import sqlite3
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from functools import lru_cache
 
 from pyparsing import ParseException
@@ -27,7 +28,7 @@ from rdflib.plugins.sparql.algebra import translateQuery, translateUpdate
 from rdflib.plugins.sparql.evaluate import evalQuery
 from rdflib.plugins.sparql.parserutils import CompValue
 from rdflib.plugins.sparql.processor import SPARQLResult
-from rdflib.plugins.sparql.sparql import Query, Update
+from rdflib.plugins.sparql.sparql import Prologue, Query, Update
 from rdflib.plugins.sparql.update import evalUpdate
 from rdflib.query import Result
 
@@ -65,12 +66,15 @@ def parse_update(text: str) -> Update:
     """Parse and translate a SPARQL update; a syntax error raises :class:`SparqlSyntaxError`."""
     try:
         with PARSE_LOCK:
-            return translateUpdate(sparql_parser.parseUpdate(text))
+            translated = translateUpdate(sparql_parser.parseUpdate(text))
     except ParseException as exc:
         raise SparqlSyntaxError(f"SPARQL update syntax error at line {exc.lineno}, column "
                                 f"{exc.col}: {exc.msg}", term=_near(text, exc.loc)) from exc
     except Exception as exc:
         raise SparqlSyntaxError(f"bad SPARQL update: {exc}", term=_term_of(exc)) from exc
+    # An empty request (only whitespace or comments) is a valid update that does nothing;
+    # rdflib answers it with a bare list instead of an Update.
+    return translated if isinstance(translated, Update) else Update(Prologue(), [])
 
 
 def _names(x):
@@ -110,6 +114,11 @@ def check_update(update: Update, using_graph_uris: Sequence[str] = ()) -> None:
         if op.name == "Load":
             raise KnowledgeError("LOAD is not supported: insert the triples instead",
                                  term="LOAD")
+        if op.name == "Create" and not dict.get(op, "silent"):
+            # rdflib raises a bare Exception for it; the store's graphs are fixed anyway
+            raise KnowledgeError(f"CREATE GRAPH is not supported: the knowledge base has a "
+                                 f"fixed set of graphs; <{op.graphiri}> cannot be created",
+                                 term="CREATE")
         if op.name == "Modify" and using_graph_uris:
             op["using"] = [CompValue("UsingClause", default=URIRef(u)) for u in using_graph_uris]
         using = dict.get(op, "using") or []
@@ -145,12 +154,31 @@ def run_query(store: QuadStore, query: Query, *, init_bindings: Mapping | None =
         if result is not None:
             return result
     dataset = Dataset(store=store, default_union=True)
-    result = SPARQLResult(evalQuery(dataset, query, dict(init_bindings or {})))
-    if result.type == "SELECT":
-        result.bindings  # noqa: B018 - materialize inside the deadline
-    elif result.type in ("CONSTRUCT", "DESCRIBE"):
-        len(result.graph)
+    with _evaluation_errors("query"):
+        result = SPARQLResult(evalQuery(dataset, query, dict(init_bindings or {})))
+        if result.type == "SELECT":
+            result.bindings  # noqa: B018 - materialize inside the deadline
+        elif result.type in ("CONSTRUCT", "DESCRIBE"):
+            len(result.graph)
     return result
+
+
+# What rdflib's evaluator lets escape for bad input instead of a SPARQL error: an invalid
+# REGEX pattern (re.error), a cast of an ill-typed literal in an expression (ValueError),
+# arithmetic on huge numbers (OverflowError), unsupported operations (a bare Exception is not
+# caught: it would hide bugs).
+_EVALUATION_ERRORS = (ValueError, TypeError, ArithmeticError, re.error, RecursionError)
+
+
+@contextmanager
+def _evaluation_errors(kind: str) -> Iterator[None]:
+    try:
+        yield
+    except KnowledgeError:
+        raise
+    except _EVALUATION_ERRORS as exc:
+        raise KnowledgeError(f"the {kind} failed to evaluate: {type(exc).__name__}: {exc}",
+                             term=kind) from exc
 
 
 class _UpdateDataset(Dataset):
@@ -165,8 +193,9 @@ class _UpdateDataset(Dataset):
 
 def run_update(store: QuadStore, update: Update,
                init_bindings: Mapping | None = None) -> None:
-    evalUpdate(_UpdateDataset(store=store, default_union=True), update,
-               dict(init_bindings or {}))
+    with _evaluation_errors("update"):
+        evalUpdate(_UpdateDataset(store=store, default_union=True), update,
+                   dict(init_bindings or {}))
 
 
 # Algebra owlready2's engine answers exactly like rdflib. Anything else (FILTER expressions,

@@ -13,6 +13,7 @@ scan: a heavy query raises :class:`QueryTimeout` instead of running on.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator, Sequence
 
@@ -23,6 +24,15 @@ from rdflib.store import Store
 
 from .errors import KnowledgeError, QueryTimeout
 
+
+def _sql_number(value: int | float) -> bool:
+    """Whether SQLite stores ``value`` as the same number."""
+    if isinstance(value, int):
+        return -2**63 <= value < 2**63
+    return math.isfinite(value)
+
+
+_XSD_SPECIAL = {"nan": "NaN", "inf": "INF", "-inf": "-INF"}
 _NUMERIC = {str(XSD.integer), str(XSD.int), str(XSD.long), str(XSD.short), str(XSD.double),
             str(XSD.float), str(XSD.decimal), str(XSD.nonNegativeInteger),
             str(XSD.positiveInteger)}
@@ -102,9 +112,15 @@ class QuadStore(Store):
         if str(lit.datatype) in _NUMERIC:
             try:
                 value = lit.toPython()
-                if isinstance(value, (int, float)) and not isinstance(value, bool):
+                if not isinstance(value, (int, float)) or isinstance(value, bool):
+                    value = float(value)
+                if _sql_number(value):
                     return value, d
-                return float(value), d
+                # NaN (SQLite would store NULL) and ±INF keep their XSD lexical form (rdflib
+                # normalises it to Python's "nan"), integers past 64 bits (SQLite refuses them:
+                # OverflowError) their digits.
+                if isinstance(value, float):
+                    return _XSD_SPECIAL[str(value)], d
             except (TypeError, ValueError):
                 pass
         return str(lit), d

@@ -17,7 +17,7 @@ from fastapi.staticfiles import StaticFiles
 from server.errors import install_handlers
 from server.knowledge import KnowledgeBaseLike, open_knowledge_base
 from server.lifespan import Startable, make_lifespan
-from server.limits import BodyLimit
+from server.limits import BodyLimit, HeadAsGet
 from server.routers import (executions, health, plans, requests, resources, services, sparql,
                             state, suitability)
 from server.schemas.problem import Problem
@@ -59,6 +59,7 @@ def create_app(settings: Settings | None = None, *,
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(HeadAsGet)  # outermost: HEAD is GET for everything inside
     for router in ROUTERS:
         app.include_router(router)
     if WEB_DIR.is_dir():

@@ -88,14 +88,23 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
                             kind="validation")
 
 
+_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
 def _allowed_methods(request: Request) -> str:
     """Every method some route serves at this path. Starlette's 405 names only the first
     partly matching route's methods (``GET`` for ``/actors``, which also takes ``POST``);
-    RFC 9110 §15.5.6 wants them all."""
+    RFC 9110 §15.5.6 wants them all. Each method is probed as a fresh request for the path:
+    FastAPI nests included routers (no ``methods`` on the app's own routes), and those match
+    fully only for a method they serve."""
     methods: set[str] = set()
-    for route in request.app.router.routes:
-        if getattr(route, "methods", None) and route.matches(request.scope)[0] != Match.NONE:
-            methods |= route.methods
+    for method in _METHODS:
+        probe = {"type": "http", "method": method, "path": request.scope["path"],
+                 "root_path": request.scope.get("root_path", ""), "path_params": {}}
+        if any(route.matches(probe)[0] == Match.FULL for route in request.app.router.routes):
+            methods.add(method)
+    if "GET" in methods:
+        methods.add("HEAD")  # server.limits.HeadAsGet answers it
     return ", ".join(sorted(methods))
 
 

@@ -52,3 +52,29 @@ class BodyLimit:
             return message
 
         await self.app(scope, counting_receive, send)
+
+
+class HeadAsGet:
+    """HEAD answered as GET without the body (RFC 9110 §9.3.2: a server that serves GET
+    serves HEAD). FastAPI routes declared with GET do not match HEAD, so ``HEAD /health`` or
+    ``HEAD /sparql?query=...`` was a 405. The app runs with a copy of the scope saying GET;
+    the status and headers (Content-Type, Content-Length) go out unchanged, the body never."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] != "HEAD":
+            await self.app(scope, receive, send)
+            return
+        finished = False
+
+        async def bodiless_send(message: Message) -> None:
+            nonlocal finished
+            if message["type"] == "http.response.start":
+                await send(message)
+            elif message["type"] == "http.response.body" and not finished:
+                finished = True  # a stream's later parts are dropped; it ends at disconnect
+                await send({"type": "http.response.body", "body": b"", "more_body": False})
+
+        await self.app({**scope, "method": "GET"}, receive, bodiless_send)

@@ -20,6 +20,11 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)
     sparql_timeout_s: float = Field(10.0, gt=0, description="Time limit of one SPARQL request.")
     max_body_bytes: int = Field(4 * 1024 * 1024, gt=0, description="Larger bodies get 413.")
+    # rdflib's SPARQL parser is slow (~15-65 µs per character) and runs under one process-wide
+    # lock that no time limit can interrupt: a 4 MB query would stall every other query for
+    # minutes. 128 Ki characters parse in well under the default time limit.
+    sparql_max_chars: int = Field(128 * 1024, gt=0,
+                                  description="Longer SPARQL queries and updates get 413.")
     execution_time_scale: float = Field(
         1.0, gt=0, description="Simulated seconds per wall second when executing schedules.")
     executor: Literal["auto", "replay", "pybullet"] = Field(

@@ -130,8 +130,10 @@ def misplaced_operation(kind: str, text: str) -> str | None:
     other, parse = ("update", parseUpdate) if kind == "query" else ("query", parseQuery)
     try:
         with PARSE_LOCK:
-            parse(text)
+            parsed = parse(text)
     except Exception:  # it is not the other kind either: the parser's message stands
+        return None
+    if other == "update" and not parsed.request:  # empty (blank or comments): no update
         return None
     return (f"This is a SPARQL {other}, sent as a {kind}; send it as "
             f"{'update= or application/sparql-update' if other == 'update' else 'query= or application/sparql-query'}.")
@@ -180,3 +182,38 @@ def declares_dataset(update: str) -> bool:
     except Exception:  # a syntax error is the knowledge base's to report, with its message
         return False
     return any("using" in op or "withClause" in op for op in parsed.request)
+
+
+_FORMATS = "http://www.w3.org/ns/formats/"
+_RESULT_FORMATS = ("SPARQL_Results_JSON", "SPARQL_Results_XML", "SPARQL_Results_CSV",
+                   "SPARQL_Results_TSV", "Turtle", "N-Triples", "JSON-LD", "RDF_XML")
+
+
+def service_description(endpoint: str, graphs: tuple[str, ...]) -> Any:
+    """The SPARQL 1.1 Service Description (https://www.w3.org/TR/sparql11-service-description/
+    §2: answered to a GET of the endpoint without parameters) as an rdflib graph: the query
+    and update languages, the result formats, the union default graph and the named graphs."""
+    from rdflib import BNode, Graph, Namespace, URIRef
+    from rdflib.namespace import RDF
+
+    sd = Namespace("http://www.w3.org/ns/sparql-service-description#")
+    g = Graph()
+    g.bind("sd", sd)
+    me, dataset, default = URIRef(endpoint), BNode(), BNode()
+    g.add((me, RDF.type, sd.Service))
+    g.add((me, sd.endpoint, me))
+    for language in (sd.SPARQL11Query, sd.SPARQL11Update):
+        g.add((me, sd.supportedLanguage, language))
+    for name in _RESULT_FORMATS:
+        g.add((me, sd.resultFormat, URIRef(_FORMATS + name)))
+    g.add((me, sd.feature, sd.UnionDefaultGraph))  # the default graph is the union
+    g.add((me, sd.defaultDataset, dataset))
+    g.add((dataset, RDF.type, sd.Dataset))
+    g.add((dataset, sd.defaultGraph, default))
+    g.add((default, RDF.type, sd.Graph))
+    for iri in graphs:
+        named = BNode()
+        g.add((dataset, sd.namedGraph, named))
+        g.add((named, RDF.type, sd.NamedGraph))
+        g.add((named, sd.name, URIRef(iri)))
+    return g

@@ -64,6 +64,26 @@ CASES = [
     ("POST", "/plans", {"json": {"robots": "many"}}, 422, None),
     ("POST", "/sparql", {"content": b"INSERT DATA { <a> <b> ", "headers": {
         **AUTH, "Content-Type": "application/sparql-update"}}, 400, None),
+    # NaN and Infinity (Python's json reads them): stored, they made every later GET of the
+    # record a 500 (SQLite keeps NaN as NULL); ge=0 let Infinity through, stored as nothing.
+    ("POST", "/surfaces", {"content": b'{"id": "s1", "position": [NaN, 0, 0]}',
+                           "headers": JSON}, 422, ["body", "position", 0]),
+    ("PATCH", "/actors/M1", {"content": b'{"base": [0, Infinity, 0]}', "headers": JSON}, 422,
+     ["body", "base", 1]),
+    ("PATCH", "/objects/sugar", {"content": b'{"mass": Infinity}', "headers": JSON}, 422,
+     ["body", "mass"]),
+    ("POST", "/actors", {"content": b'{"id": "a1", "payload": -Infinity}', "headers": JSON}, 422,
+     ["body", "payload"]),
+    # A capability in use (the root of the hierarchy, one actors have): deleting it orphaned
+    # its subclasses and users, and the offers answered 422 from then on.
+    ("DELETE", "/capabilities/Capability", {}, 409, ["path", "id"]),
+    ("DELETE", "/capabilities/Transport", {}, 409, ["path", "id"]),
+    # A capability made its own parent: answered 422 after writing it, so it had already left
+    # the hierarchy (gone from /capabilities, its actors' offers broken).
+    ("PATCH", "/capabilities/Transport", {"json": {"parents": ["Transport"]}}, 422,
+     ["body", "parents"]),
+    ("PATCH", "/capabilities/Manipulation", {"json": {"parents": ["Transport"]}}, 422,
+     ["body", "parents"]),
     # The body itself is wrong.
     ("POST", "/actors", {"content": b'{"id": "a1",', "headers": JSON}, 400, ["body"]),
     ("POST", "/actors", {"content": b'{"id": "a\xff1"}', "headers": JSON}, 400, ["body"]),

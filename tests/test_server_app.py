@@ -46,6 +46,32 @@ async def test_unknown_route_is_problem_json(client):
     assert body["status"] == 404 and body["instance"] == "/no/such/thing"
 
 
+async def test_405_allow_names_every_method_of_the_path(client):
+    """FastAPI nests included routers: the Allow header must still list every method the path
+    serves (it answered just "GET" for /sparql and /actors, which also take POST)."""
+    for path, allowed in (("/sparql", "GET, HEAD, POST"), ("/actors", "GET, HEAD, POST"),
+                          ("/actors/M1", "DELETE, GET, HEAD, PATCH")):
+        r = await client.put(path, content=b"x")
+        assert r.status_code == 405, (path, r.text)
+        assert r.headers["allow"] == allowed, path
+        assert r.headers["content-type"] == "application/problem+json"
+
+
+async def test_head_is_get_without_the_body(client):
+    """RFC 9110 §9.3.2: HEAD /health, HEAD /sparql?query= were 405 (FastAPI GET routes do not
+    take HEAD); monitoring probes and link checkers send HEAD."""
+    for path, params in (("/health", {}), ("/actors", {}),
+                         ("/sparql", {"query": "ASK { ?s ?p ?o }"})):
+        get = await client.get(path, params=params)
+        head = await client.head(path, params=params)
+        assert head.status_code == get.status_code == 200, (path, head.text)
+        assert head.content == b""
+        assert head.headers["content-type"] == get.headers["content-type"]
+        assert head.headers["content-length"] == str(len(get.content))
+    r = await client.head("/sparql")  # no query: the same problem as GET, without the body
+    assert r.status_code == (await client.get("/sparql")).status_code and r.content == b""
+
+
 class Thing(BaseModel):
     name: str = Field(min_length=1)
     mass_kg: float = Field(gt=0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import xml.etree.ElementTree as ET
 
 import anyio
@@ -12,7 +13,9 @@ import pytest
 import rdflib
 
 from ontology import INSTANCES_GRAPH, ONTOLOGY_GRAPH, STATE_GRAPH
-from test_server_support import AUTH, EX, anyio_backend, app, client  # noqa: F401
+from server.app import create_app
+from test_server_support import (AUTH, EX, _client, anyio_backend, app, client,  # noqa: F401
+                                 make_settings, open_unseeded)
 
 pytestmark = pytest.mark.anyio
 
@@ -176,7 +179,8 @@ async def test_update_via_query_and_query_via_update_are_400(client):
 
 
 async def test_protocol_misuse_is_400_or_415(client):
-    r = await client.get("/sparql")
+    # No query (a GET with no parameter at all is the service description, below).
+    r = await client.get("/sparql", params={"default-graph-uri": STATE_GRAPH})
     assert r.status_code == 400
     r = await client.get("/sparql", params=[("query", SELECT), ("query", SELECT)])
     assert r.status_code == 400
@@ -280,3 +284,125 @@ async def test_update_with_using_graph_uri(client):
     r = await client.post("/sparql", data={"update": copy, "using-named-graph-uri": STATE_GRAPH},
                           headers=AUTH)
     assert r.status_code == 400 and r.json()["errors"][0]["loc"][-1] == "using-named-graph-uri"
+
+
+async def test_updates_rdflib_cannot_run_are_4xx_and_empty_ones_do_nothing(client):
+    """CREATE GRAPH (rdflib: bare "Create not implemented!") and an empty update (rdflib: a
+    bare list) were 500s; a CREATE SILENT stays a no-op, as SPARQL 1.1 Update §3.2.3 allows."""
+    headers = {**AUTH, "Content-Type": "application/sparql-update"}
+    r = await client.post("/sparql", content=f"CREATE GRAPH <{EX}g>", headers=headers)
+    assert r.status_code == 400, r.text
+    assert r.headers["content-type"] == "application/problem+json"
+    assert "CREATE" in r.json()["detail"] and r.json()["errors"][0]["loc"] == ["update", "CREATE"]
+    r = await client.post("/sparql", content=f"CREATE SILENT GRAPH <{EX}g>", headers=headers)
+    assert r.status_code == 204, r.text
+    for empty in ("", "  ", "# nothing\n"):
+        r = await client.post("/sparql", content=empty, headers=headers)
+        assert r.status_code == 204, (empty, r.text)
+        r = await client.post("/sparql", data={"update": empty}, headers=AUTH)
+        assert r.status_code == 204, (empty, r.text)
+    # An empty query is not "a SPARQL update sent as a query".
+    r = await client.get("/sparql", params={"query": ""})
+    assert r.status_code == 400 and "update" not in r.json()["detail"].lower(), r.text
+
+
+@pytest.mark.parametrize("query", [
+    "SELECT ?s WHERE { ?s ?p ?o FILTER regex(str(?s), '(') }",  # re.error
+    "SELECT ?x WHERE { BIND(\"abc\"^^<http://www.w3.org/2001/XMLSchema#integer> + 1 AS ?x) }",
+])
+async def test_evaluation_errors_rdflib_lets_escape_are_400(client, query):
+    await insert(client, f'<{EX}cup> <{EX}colour> "red" .')
+    r = await client.get("/sparql", params={"query": query})
+    assert r.status_code == 400, r.text
+    assert r.headers["content-type"] == "application/problem+json"
+    assert "evaluate" in r.json()["detail"] and r.json()["errors"][0]["loc"][0] == "query"
+    assert (await client.get("/sparql", params={"query": SELECT})).status_code == 200
+
+
+async def test_numbers_sqlite_cannot_hold_round_trip(client):
+    """An integer past 64 bits was a 500 (OverflowError); NaN was stored as NULL and read back
+    as "None", breaking every later read of the subject. Both keep their lexical form."""
+    xsd = "http://www.w3.org/2001/XMLSchema#"
+    values = {"big": f'"99999999999999999999999999"^^<{xsd}integer>',
+              "nan": f'"NaN"^^<{xsd}double>', "inf": f'"INF"^^<{xsd}double>'}
+    await insert(client, " ".join(f"<{EX}{k}> <{EX}v> {v} ." for k, v in values.items()))
+    r = await client.get("/sparql", params={"query": f"SELECT ?s ?v WHERE {{ ?s <{EX}v> ?v }}"})
+    assert r.status_code == 200, r.text
+    got = {b["s"]["value"][len(EX):]: (b["v"]["value"], b["v"]["datatype"])
+           for b in r.json()["results"]["bindings"]}
+    assert got["big"] == ("99999999999999999999999999", f"{xsd}integer")
+    # rdflib writes NaN and INF in Python's spelling ("nan", "inf"); the values are what count
+    assert got["nan"][1] == got["inf"][1] == f"{xsd}double"
+    assert math.isnan(float(got["nan"][0])) and float(got["inf"][0]) == math.inf
+    r = await client.post("/sparql", content=f"DELETE DATA {{ <{EX}nan> <{EX}v> {values['nan']} }}",
+                          headers={**AUTH, "Content-Type": "application/sparql-update"})
+    assert r.status_code == 204, r.text
+    r = await client.get("/sparql", params={"query": f"ASK {{ <{EX}nan> ?p ?o }}"})
+    assert r.json()["boolean"] is False
+
+
+async def test_overlong_query_or_update_is_413_before_parsing(tmp_path):
+    """rdflib parses ~15-65 µs per character under one process-wide lock that no time limit
+    interrupts: a 4 MB query (under the body limit, no token needed) stalled every other
+    query for minutes. Over sparql_max_chars the text is refused unparsed."""
+    app = create_app(make_settings(tmp_path, sparql_max_chars=200), open_kb=open_unseeded)
+    async for client in _client(app):
+        long_query = SELECT + " #" + "x" * 200
+        long_update = f'INSERT DATA {{ <{EX}a> <{EX}p> "{"x" * 200}" }}'
+        for r in (await client.get("/sparql", params={"query": long_query}),
+                  await client.post("/sparql", data={"query": long_query}),
+                  await client.post("/sparql", data={"update": long_update}, headers=AUTH),
+                  await client.post("/sparql", content=long_update, headers={
+                      **AUTH, "Content-Type": "application/sparql-update"})):
+            assert r.status_code == 413, r.text
+            assert r.headers["content-type"] == "application/problem+json"
+            assert r.json()["errors"][0]["loc"][0] in ("query", "update")
+        assert (await client.get("/sparql", params={"query": SELECT})).status_code == 200
+        r = await client.get("/sparql", params={"query": f"ASK {{ <{EX}a> ?p ?o }}"})
+        assert r.json()["boolean"] is False
+
+
+@pytest.mark.parametrize("accept,fmt", [(None, "turtle"), ("application/rdf+xml", "xml"),
+                                        ("application/ld+json", "json-ld")])
+async def test_get_without_parameters_is_the_service_description(client, accept, fmt):
+    """SPARQL 1.1 Service Description §2: a GET of the endpoint without a query answers the
+    description (it was a 400); clients read the languages, formats and graphs from it."""
+    from ontology import GRAPHS
+
+    r = await client.get("/sparql", headers={"Accept": accept} if accept else {})
+    assert r.status_code == 200, r.text
+    g = rdflib.Graph().parse(data=r.content, format=fmt)
+    sd = rdflib.Namespace("http://www.w3.org/ns/sparql-service-description#")
+    me = rdflib.URIRef("http://cassia.test/sparql")
+    assert (me, rdflib.RDF.type, sd.Service) in g and (me, sd.endpoint, me) in g
+    assert {sd.SPARQL11Query, sd.SPARQL11Update} == set(g.objects(me, sd.supportedLanguage))
+    assert rdflib.URIRef("http://www.w3.org/ns/formats/SPARQL_Results_JSON") in set(
+        g.objects(me, sd.resultFormat))
+    assert {str(n) for n in g.objects(None, sd.name)} == set(GRAPHS)
+    assert (await client.get("/sparql", headers={"Accept": "image/png"})).status_code == 406
+
+
+async def test_form_and_url_bytes_outside_their_charset_are_400_not_replaced(client):
+    """A form body or query string with bytes that are not UTF-8 (or not the form's declared
+    charset) was percent-decoded with U+FFFD replacements: "caf\\xe9" was stored as
+    "caf\ufffd". The form's charset is honoured; undecodable bytes are a 400."""
+    update = f'INSERT DATA {{ <{EX}x> <{EX}p> "caf%E9" }}'.replace(" ", "%20")
+    r = await client.post("/sparql", content=f"update={update}".encode(), headers={
+        **AUTH, "Content-Type": "application/x-www-form-urlencoded"})
+    assert r.status_code == 400, r.text
+    assert r.json()["errors"][0]["loc"] == ["body"]
+    r = await client.get(f"/sparql?query=ASK%20%7B%20?s%20?p%20%22caf%E9%22%20%7D")
+    assert r.status_code == 400 and r.json()["errors"][0]["loc"] == ["query"], r.text
+    r = await client.get("/sparql", params={"query": f"ASK {{ <{EX}x> ?p ?o }}"})
+    assert r.json()["boolean"] is False
+    r = await client.post("/sparql", content=f"update={update}".encode(), headers={
+        **AUTH, "Content-Type": "application/x-www-form-urlencoded; charset=ISO-8859-1"})
+    assert r.status_code == 204, r.text
+    # Unencoded UTF-8 in a form body (curl --data) is read as such.
+    raw = f'update=INSERT DATA {{ <{EX}y> <{EX}p> "café ☕" }}'.encode()
+    r = await client.post("/sparql", content=raw, headers={
+        **AUTH, "Content-Type": "application/x-www-form-urlencoded"})
+    assert r.status_code == 204, r.text
+    r = await client.get("/sparql", params={
+        "query": f"SELECT ?o WHERE {{ ?s <{EX}p> ?o }} ORDER BY ?o"})
+    assert [b["o"]["value"] for b in r.json()["results"]["bindings"]] == ["café", "café ☕"]

@@ -115,6 +115,10 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
     async def delete_one(id: str = Path(), kb: Any = Depends(get_kb)) -> Response:
         if not await _exists(kb, kind, id):
             raise _not_found(kind, id)
+        if users := await run_blocking(crud.users, kb, kind, id):
+            raise ApiError(409, f"The {kind} {id!r} is in use (by {', '.join(users)}); "
+                           "delete or change those first.", kind="conflict",
+                           errors=[{"loc": ["path", "id"], "msg": "in use"}])
         await run_blocking(crud.delete, kb, kind, id)
         return Response(status_code=204)
 

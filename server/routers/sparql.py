@@ -10,11 +10,13 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
+from urllib.parse import parse_qsl
 
 import anyio
 import anyio.to_thread
 from fastapi import APIRouter, Depends, Request, Response
 
+from ontology import GRAPHS
 from server import sparql
 from server.auth import check_write_token
 from server.deps import get_kb, get_settings
@@ -37,13 +39,15 @@ _PARAMS_DOC: list[dict[str, Any]] = [
      "schema": {"type": "array", "items": {"type": "string"}}},
 ]
 _RESPONSES_DOC: dict[int | str, dict[str, Any]] = {
-    200: {"description": "Results, in the format negotiated from Accept.",
+    200: {"description": "Results, in the format negotiated from Accept; a GET without "
+                 "parameters: the SPARQL 1.1 Service Description (an RDF graph).",
           "content": {o.accept: {} for o in sparql.ALL_OFFERS}},
     204: {"description": "The update was applied."},
     400: {"description": "Malformed request or SPARQL syntax error."},
     401: {"description": "An update without a bearer token."},
     403: {"description": "An update with a wrong bearer token."},
     406: {"description": "No acceptable result format."},
+    413: {"description": "The query or update is longer than sparql_max_chars."},
     415: {"description": "Unsupported request Content-Type."},
     503: {"description": "The query ran past the time limit."},
 }
@@ -56,26 +60,48 @@ def _multi(items: Any) -> dict[str, list[str]]:
     return out
 
 
+def _charset(content_type: str | None) -> str:
+    for param in (content_type or "").split(";")[1:]:
+        key, _, value = param.partition("=")
+        if key.strip().lower() == "charset":
+            return value.strip().strip('"') or "utf-8"
+    return "utf-8"
+
+
+def _decode_error(what: str, charset: str, exc: Exception, loc: list[str]) -> ApiError:
+    return ApiError(400, f"The {what} is not valid {charset}: {exc}",
+                    errors=[{"loc": loc, "msg": str(exc)}], kind="malformed-body")
+
+
+def _parse_urlencoded(raw: bytes, charset: str, what: str,
+                      loc: list[str]) -> dict[str, list[str]]:
+    """Percent-decoded parameters; bytes that are not ``charset`` are a 400, never silently
+    replaced by U+FFFD (Starlette's form parser does that: a literal "café" sent as Latin-1
+    was stored as "caf" + U+FFFD)."""
+    try:  # unencoded bytes (curl --data 'query=... "café"') are in the charset too
+        pairs = parse_qsl(raw.decode(charset), keep_blank_values=True, encoding=charset,
+                          errors="strict")
+    except (LookupError, UnicodeDecodeError) as exc:
+        raise _decode_error(what, charset, exc, loc) from None
+    return _multi(pairs)
+
+
 async def _read_operation(request: Request) -> sparql.Operation:
     content_type = request.headers.get("content-type")
     media = (content_type or "").split(";")[0].strip().lower()
     form = body = None
     if request.method == "POST" and media == sparql.FORM:
-        form = _multi((await request.form()).multi_items())
+        form = _parse_urlencoded(await request.body(), _charset(content_type), "body", ["body"])
     elif request.method == "POST" and media in (sparql.SPARQL_QUERY, sparql.SPARQL_UPDATE):
         raw = await request.body()
-        charset = "utf-8"
-        for param in (content_type or "").split(";")[1:]:
-            key, _, value = param.partition("=")
-            if key.strip().lower() == "charset":
-                charset = value.strip().strip('"') or "utf-8"
+        charset = _charset(content_type)
         try:
             body = raw.decode(charset)
         except (LookupError, UnicodeDecodeError) as exc:
-            raise ApiError(400, f"The body is not valid {charset}: {exc}",
-                           errors=[{"loc": ["body"], "msg": str(exc)}], kind="malformed-body")
-    return sparql.parse_operation(request.method, content_type,
-                                  _multi(request.query_params.multi_items()), form, body)
+            raise _decode_error("body", charset, exc, ["body"]) from None
+    url_params = _parse_urlencoded(request.scope.get("query_string", b""), "utf-8",
+                                   "query string", ["query"])
+    return sparql.parse_operation(request.method, content_type, url_params, form, body)
 
 
 def _syntax_error(op: sparql.Operation, exc: Exception) -> ApiError:
@@ -125,6 +151,17 @@ async def _answer_query(request: Request, op: sparql.Operation, kb: Any,
     return Response(content, media_type=content_type, headers={"Vary": "Accept"})
 
 
+def _describe_service(request: Request) -> Response:
+    accept = request.headers.get("accept")
+    offer = choose(accept, sparql.GRAPH_OFFERS)
+    if offer is None:
+        raise _not_acceptable(accept)
+    endpoint = str(request.url.replace(query=None, fragment=None))
+    graph = sparql.service_description(endpoint, GRAPHS)
+    return Response(graph.serialize(format=offer.format, encoding="utf-8"),
+                    media_type=offer.content_type, headers={"Vary": "Accept"})
+
+
 def _not_acceptable(accept: str | None) -> ApiError:
     return ApiError(406, f"None of Accept {accept!r} can be produced for this query.",
                     errors=[{"loc": ["header", "Accept"], "msg": "no acceptable format; offered: "
@@ -169,8 +206,15 @@ def _knowledge_errors(op: sparql.Operation, settings: Settings) -> Iterator[None
 async def sparql_endpoint(request: Request, kb: Any = Depends(get_kb),
                           settings: Settings = Depends(get_settings)) -> Response:
     """Query (GET ``?query=``, POST form ``query=``, POST application/sparql-query) or update
-    (POST form ``update=``, POST application/sparql-update; bearer token needed)."""
+    (POST form ``update=``, POST application/sparql-update; bearer token needed). A GET
+    without any parameter answers the service description."""
+    if request.method == "GET" and not request.query_params:
+        return _describe_service(request)
     op = await _read_operation(request)
+    if len(op.text) > settings.sparql_max_chars:
+        raise ApiError(413, f"The {op.kind} has {len(op.text)} characters; at most "
+                       f"{settings.sparql_max_chars} are parsed (CASSIA_SPARQL_MAX_CHARS).",
+                       errors=[{"loc": [op.kind], "msg": "too long"}], kind="too-large")
     if op.kind == "update":
         return await _apply_update(request, op, kb, settings)
     return await _answer_query(request, op, kb, settings)

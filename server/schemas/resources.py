@@ -7,12 +7,15 @@ field optional, only the fields sent change) and ``<Kind>`` (what GET answers).
 """
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt
+from typing import Annotated
+
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt
 
 Id = str
 # Strict scalars: lax pydantic would take `false` for 0.0 and `0` for false, which the schema
-# (number, boolean) refuses; a JSON integer is still a number.
-Number = StrictFloat
+# (number, boolean) refuses; a JSON integer is still a number. NaN and ±Infinity (which Python's
+# json accepts) are refused too: SQLite would store NaN as NULL and JSON cannot answer either.
+Number = Annotated[StrictFloat, AllowInfNan(False)]
 Vec3 = tuple[Number, Number, Number]
 ID_FIELD = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_.\-]*$", max_length=200,
                  description="Letters, digits, '_', '.', '-'; starts with a letter or '_'.")
