@@ -9,7 +9,8 @@ arrives still passes over it.
 
 Footprints are exact in xy: a box is a rectangle at its heading, a cylinder a circle; the
 carried item keeps the heading it has when the carry is planned (a top-down grasp does not
-turn it much). A carried item (centre at the tool point) hits an obstacle at a path point
+turn it much) and stands upright (it is held level: :func:`simulator.grip.hold_level`). A
+carried item (centre at the tool point) hits an obstacle at a path point
 when its footprint comes within ``SIDE_GAP`` of the obstacle's and its bottom is less than
 ``GAP`` above the obstacle's top. The approach legs out of the pick and into the place are
 not checked: neighbours there stand where the slot layout put them, and nothing else can

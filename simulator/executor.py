@@ -6,7 +6,8 @@ fridge task and closes after the last one. All active tasks advance each physics
 robots move at the same time. A task starts at
 ``max(scheduled start, predecessors' measured finish, its agents free)``. Per task we
 record the simulated start, finish and outcome (the object rests on the target surface,
-from contact points); the measured makespan is the last finish.
+from contact points, and stands upright: within UPRIGHT_TOLERANCE, a carton on its side is not
+put away); the measured makespan is the last finish.
 
 Handover (allocate-then-decompose, paper section 4.3): ``handover_policy(task, waypoints,
 current_agent, free_agents, kitchen)`` (called when the task starts, the world as it is then)
@@ -50,6 +51,7 @@ class TaskRecord:
     finish: float | None = None
     target_surface: str = ""
     final_surface: str | None = None
+    final_tilt: float | None = None  # degrees from upright where the item ended
     ok: bool = False
     error: str = ""
     handover_points: list[list[float]] = field(default_factory=list)
@@ -62,7 +64,8 @@ class TaskRecord:
                 "planned_start": self.planned_start, "planned_finish": self.planned_finish,
                 "start": _r(self.start), "finish": _r(self.finish),
                 "target_surface": self.target_surface, "final_surface": self.final_surface,
-                "ok": self.ok, "error": self.error, "handover_points": self.handover_points,
+                "final_tilt": _r(self.final_tilt), "ok": self.ok, "error": self.error,
+                "handover_points": self.handover_points,
                 "handover_times": list(self.handover_times), "notes": list(self.notes)}
 
 
@@ -308,7 +311,12 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
                 del owner[who]
             rec.finish = now
             rec.final_surface = kitchen.surface_of(rec.object)
-            rec.ok = not rec.error and rec.final_surface == rec.target_surface
+            rec.final_tilt = kitchen.tilt_of(rec.object)
+            standing = rec.final_tilt <= UPRIGHT_TOLERANCE
+            if rec.final_surface == rec.target_surface and not standing:
+                rec.notes.append(f"{rec.object} is on {rec.final_surface} but not standing: "
+                                 f"{rec.final_tilt:.0f} degrees from upright")
+            rec.ok = not rec.error and rec.final_surface == rec.target_surface and standing
             if len(rec.agents) > 1:
                 yield {"event": "handover", "time": round(now, 4), "task": tid,
                        "agents": rec.agents, "points": rec.handover_points,
@@ -323,6 +331,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
            "result": result}
 
 
+UPRIGHT_TOLERANCE = 20.0  # degrees: more and the item lies or leans on something
 DISTURBED = 0.05   # m a resting item may shift without being carried (neighbours' nudges)
 CHECK_EVERY = 30   # physics steps (0.5 s) between checks for knocked items
 

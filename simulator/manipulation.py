@@ -15,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from simulator import clearance, ik, motion
+from simulator import clearance, grip, ik, motion
 from simulator.motion import MotionError
 from simulator.world import OBJECTS, Kitchen
 
@@ -86,7 +86,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
                          q_grasp, near[::-1])[::-1]
     yield from motion.move_joints(kitchen, agent, [qs[0]])
     yield from motion.move_joints(kitchen, agent, qs, down)
-    cid = motion.grasp(kitchen, agent, obj)
+    cid = grip.grasp(kitchen, agent, obj)
     log.append(("grasp", agent, obj))
     if mount.mobile:
         # lift a little (the arm is low: the full entry height may be out of its reach),
@@ -95,6 +95,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         yield from motion.move_joints(kitchen, agent, motion.ik_chain(
             kitchen, agent, up, np.tile(pick_ax, (len(up), 1)), kitchen.arm_q(agent),
             _near(up, pick)), up)
+        grip.hold_level(kitchen, obj)
         yield from _tuck(kitchen, agent)
         base = _mobile_base_for(kitchen, agent, place, place_ax)
         yield from motion.drive(kitchen, agent, motion.PathPolyline(mount.path).locate(base), speed)
@@ -112,15 +113,19 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
             qs, pts, k = _clear_of_items(kitchen, agent, obj, (qs, pts, k),
                                          pick, pick_ax, place, place_ax)
     except MotionError:
-        motion.release(kitchen, cid)  # the item drops where it is: the task fails visibly
+        grip.release(kitchen, cid)  # the item drops where it is: the task fails visibly
         raise
-    yield from motion.move_joints(kitchen, agent, qs[:k], pts[:k])
-    if not np.allclose(pick_ax, place_ax, atol=1e-3):
-        T = kitchen.base_transform(agent)
-        motion.reorient(kitchen, cid, T[:3, :3] @ mount.model.fk(qs[-1])[:3, :3])
-        yield from motion.wait(0.5)
+    # out of the pick along its approach, then held upright (CAPDI's already is)
+    lift = 0 if mount.mobile else min(k, len(motion.line(pick, motion.entry_point(pick, pick_ax))))
+    yield from motion.move_joints(kitchen, agent, qs[:lift], pts[:lift])
+    if not mount.mobile:
+        grip.hold_level(kitchen, obj)
+    yield from motion.move_joints(kitchen, agent, qs[lift:k], pts[lift:k])
     yield from motion.move_joints(kitchen, agent, qs[k:], pts[k:])
-    motion.release(kitchen, cid)
+    # The item trails a moving hand (a force-bounded grip on a kinematic arm): let it settle
+    # before letting go. Put-down errors in the full runs: at most 11 mm, was 17 mm.
+    yield from motion.wait(0.3)
+    grip.release(kitchen, cid)
     log.append(("release", agent, obj))
     yield from motion.wait(0.3)
     back = motion.line(place, motion.entry_point(place, place_ax))

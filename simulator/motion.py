@@ -218,68 +218,6 @@ def wait(seconds: float) -> Step:
         yield
 
 
-def grasp(kitchen: Kitchen, agent: str, obj: str) -> int:
-    """Fix the object to the tool link at their current relative pose (the gripper closes)."""
-    body, link = kitchen.robots[agent], kitchen.tools[agent]
-    ls = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=kitchen.cid)
-    opos, oorn = p.getBasePositionAndOrientation(kitchen.objects[obj], physicsClientId=kitchen.cid)
-    inv_pos, inv_orn = p.invertTransform(ls[4], ls[5])
-    rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, opos, oorn)
-    cid = p.createConstraint(body, link, kitchen.objects[obj], -1, p.JOINT_FIXED, (0, 0, 0),
-                             rel_pos, (0, 0, 0), rel_orn, (0, 0, 0, 1),
-                             physicsClientId=kitchen.cid)
-    # a grip, not a weld: bounded force, so a blocked item slips instead of being flung
-    p.changeConstraint(cid, maxForce=500.0, physicsClientId=kitchen.cid)
-    # What a robot holds moves with it, and robots do not collide with each other here (no
-    # inter-robot collision avoidance, see simulator.world): nor do two held items.
-    for other in kitchen.held:
-        p.setCollisionFilterPair(kitchen.objects[obj], kitchen.objects[other], -1, -1, 0,
-                                 physicsClientId=kitchen.cid)
-    kitchen.held[obj] = cid
-    return cid
-
-
-def _quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    """Rotation matrix -> (x, y, z, w) quaternion (Shepperd's method)."""
-    t = np.trace(R)
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4)
-    i = int(np.argmax(np.diag(R)))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k]) * 2
-    q = [0.0, 0.0, 0.0, (R[k, j] - R[j, k]) / s]
-    q[i] = s / 4
-    q[j] = (R[j, i] + R[i, j]) / s
-    q[k] = (R[k, i] + R[i, k]) / s
-    return tuple(q)
-
-
-def reorient(kitchen: Kitchen, cid: int, hand_R_at_place: np.ndarray) -> None:
-    """Turn the held item in the hand so that it stands upright when the hand is at its
-    place pose. Stands in for a regrasp when the pick and place approaches differ (top-down
-    off the table, horizontal into a shelf); the constraint's bounded force turns it."""
-    info = p.getConstraintInfo(cid, physicsClientId=kitchen.cid)
-    parent_orn = info[8]
-    _, q_place = p.multiplyTransforms((0, 0, 0), _quat(hand_R_at_place), (0, 0, 0), parent_orn)
-    p.changeConstraint(cid, jointChildFrameOrientation=q_place, maxForce=500.0,
-                       physicsClientId=kitchen.cid)
-
-
-def release(kitchen: Kitchen, cid: int) -> None:
-    obj = next((o for o, c in kitchen.held.items() if c == cid), None)
-    p.removeConstraint(cid, physicsClientId=kitchen.cid)
-    if obj is None:
-        return
-    del kitchen.held[obj]
-    body = kitchen.objects[obj]
-    for other in kitchen.objects.values():
-        # a pair that overlaps now would be thrown apart: it stays without contact
-        if other != body and not p.getClosestPoints(body, other, 0.0,
-                                                    physicsClientId=kitchen.cid):
-            p.setCollisionFilterPair(body, other, -1, -1, 1, physicsClientId=kitchen.cid)
-
-
 def drive(kitchen: Kitchen, agent: str, s_to: float, speed: float) -> Step:
     """Drive a mobile base along its path to arc length ``s_to`` at ``speed`` m/s."""
     path = PathPolyline(kitchen.mounts[agent].path)

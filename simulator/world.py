@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from simulator import layout, urdf
+from simulator import grip, layout, urdf
 from simulator.robot_models import AgentMount
 
 DT = 1.0 / 60.0   # s; stable for these masses (carried items are constrained) and fast
@@ -153,7 +153,8 @@ class Kitchen:
         # Where items being moved will be put down (object centre), set by the executor for
         # its running tasks: other carries keep clear of these places too.
         self.reserved: dict[str, np.ndarray] = {}
-        self.held: dict[str, int] = {}  # item -> its grasp constraint (simulator.motion.grasp)
+        self.held: dict[str, int] = {}  # item -> its grasp constraint (simulator.grip.grasp)
+        self.level: set[str] = set()    # held items kept upright (simulator.grip.hold_level)
 
     # -- building -----------------------------------------------------------------------
     def _box(self, half: tuple[float, float, float], pos: tuple[float, float, float],
@@ -186,18 +187,19 @@ class Kitchen:
         self._panel((0.06, 0.09), (-0.03, 0.0), (top, top + 0.25), rgba=(0.8, 0.8, 0.85, 1))
         self.tap_on = False
         # Left cupboard: lower and middle shelves; right cupboard: middle shelf. Wall cupboards
-        # (back at y = 0.8) above the worktop level.
-        # The right one hangs higher (its middle shelf at 1.28 m), above CAPDI's arm's reach.
-        for name, (x0, x1), levels in (
-                ("left_cupboard", (-1.35, -0.95), {"lower": 0.88, "middle": 1.18}),
-                ("right_cupboard", (0.5, 0.9), {"middle": 1.40})):
+        # (back at y = 0.8) above the worktop level, with a ceiling 30 cm or more above the top
+        # shelf (the pasta, 19 cm, stands upright under it with the hand's margin).
+        # The right one hangs higher (its middle shelf at 1.40 m), above CAPDI's arm's reach.
+        for name, (x0, x1), levels, ceiling in (
+                ("left_cupboard", (-1.35, -0.95), {"lower": 0.88, "middle": 1.18}, 1.6),
+                ("right_cupboard", (0.5, 0.9), {"middle": 1.40}, 1.72)):
             bottom = min(levels.values()) - 0.03
             for shelf, z in levels.items():
                 self._panel((x0, x1), (0.45, 0.8), (z - 0.02, z), surface=f"{name}_{shelf}")
-            self._panel((x0, x1), (0.8, 0.82), (bottom, 1.6))
-            self._panel((x0 - 0.02, x0), (0.45, 0.82), (bottom, 1.6))
-            self._panel((x1, x1 + 0.02), (0.45, 0.82), (bottom, 1.6))
-            self._panel((x0, x1), (0.45, 0.82), (1.58, 1.6))
+            self._panel((x0, x1), (0.8, 0.82), (bottom, ceiling))
+            self._panel((x0 - 0.02, x0), (0.45, 0.82), (bottom, ceiling))
+            self._panel((x1, x1 + 0.02), (0.45, 0.82), (bottom, ceiling))
+            self._panel((x0, x1), (0.45, 0.82), (ceiling - 0.02, ceiling))
         self._panel((-1.5, -1.1), (0.45, 0.8), (0.0, 0.7), rgba=(0.55, 0.4, 0.3, 1))  # cabinet
         # Grocery box: floor and four low walls.
         bx, by, bh = (-1.0, -0.52), (0.04, 0.24), 0.10
@@ -311,6 +313,7 @@ class Kitchen:
             p.disconnect(self.cid)
 
     def step(self) -> None:
+        grip.level_held(self, DT)
         p.stepSimulation(physicsClientId=self.cid)
 
     def _home_pose(self, mount: AgentMount) -> np.ndarray:
@@ -403,6 +406,12 @@ class Kitchen:
         pos, orn = p.getBasePositionAndOrientation(self.objects[name], physicsClientId=self.cid)
         return np.array(pos), np.array(orn)
 
+    def tilt_of(self, name: str) -> float:
+        """Degrees between the object's vertical axis and the world's (0: standing upright)."""
+        _, orn = self.object_pose(name)
+        z = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+        return math.degrees(math.acos(float(np.clip(z[2], -1.0, 1.0))))
+
     def surface_of(self, name: str) -> str | None:
         """The support surface the object rests on, from contact points (or None).
 
@@ -457,3 +466,4 @@ class Kitchen:
         zbuf = np.asarray(buf, dtype=float).reshape(cam.height, cam.width)
         depth = cam.far * cam.near / (cam.far - (cam.far - cam.near) * zbuf)
         return (depth, np.asarray(view).reshape(4, 4).T, np.asarray(proj).reshape(4, 4).T)
+
