@@ -283,6 +283,13 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         now += DT
         for ev in log:
             kind, agent, obj = ev
+            if kind == "no_clear_path":
+                for tid in active:
+                    if records[tid].object == obj:
+                        records[tid].notes.append(
+                            f"{agent} found no carry clear of the other items; its planned "
+                            f"carry may touch them")
+                continue
             if kind == "release":  # it rests where it is at the next check (it may drop)
                 settling.add(obj)
             else:

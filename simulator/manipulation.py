@@ -111,7 +111,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         qs, pts, k = _plan_carry(kitchen, agent, pts, split, pick, pick_ax, place, place_ax)
         if not mount.mobile:
             qs, pts, k = _clear_of_items(kitchen, agent, obj, (qs, pts, k),
-                                         pick, pick_ax, place, place_ax)
+                                         pick, pick_ax, place, place_ax, log)
     except MotionError:
         grip.release(kitchen, cid)  # the item drops where it is: the task fails visibly
         raise
@@ -160,11 +160,12 @@ MAX_JOINT_STEP = 0.5  # rad between consecutive keyframes 2 cm apart: more is a 
 
 
 def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_ax, place,
-                    place_ax):
+                    place_ax, log: list):
     """The planned carry, or, if the item would hit another item on its way (one standing
     or about to be put down: :mod:`simulator.clearance`), the lowest clear path (straight or
     coming in from a side) that the arm can follow and that stays clear; the planned one
-    if there is none. Only for top-down picks and places (table and box), where concurrent
+    if there is none (then ``("no_clear_path", agent, obj)`` goes to ``log``: the task's
+    record says so). Only for top-down picks and places (table and box), where concurrent
     tasks put items in each other's way: one IK chain along the whole path, seeded
     forwards, so no joint-space swing between two branches. Up to 9 IK chains, only when
     the planned carry would hit."""
@@ -186,6 +187,7 @@ def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_
         steps = np.abs(np.diff(np.array([kitchen.arm_q(agent)] + qs), axis=0)).max(axis=1)
         if steps.max() < MAX_JOINT_STEP and not clearance.collisions(kitchen, obj, pts, legs):
             return qs, pts, len(qs)
+    log.append(("no_clear_path", agent, obj))
     return planned
 
 

@@ -100,3 +100,32 @@ def test_no_handover_point_against_the_grocery_box(kitchen):
         handover_point(kitchen, "milk", np.array([(x0 + x1) / 2, y0 - 0.03, 1.0]))
     clear = handover_point(kitchen, "milk", np.array([(x0 + x1) / 2, y0 - 0.08, 1.0]))
     assert clear[2] == pytest.approx(kitchen.surfaces["table"].z + 0.10 + 0.002)
+
+
+def test_a_carry_with_no_clear_path_says_so_in_the_task_record(kitchen, monkeypatch):
+    # sim1 task 0: M0 takes the sugar out of the box onto table_left. A place reserved by
+    # another running task lies on its planned carry (the planned height counts only items
+    # standing now), and no detour is offered: the planned carry is kept, and noted.
+    import planner
+    from planner.scenario import scenario_dict
+    from simulator import manipulation
+    from simulator.executor import execute
+
+    data = scenario_dict("kitchen-sim1")
+    data["tasks"] = [t for t in data["tasks"] if t["id"] == "0"]
+    problem = planner.Problem.from_dict(data)
+    schedule = {"assignments": [{"task": "0", "robot": "M0", "start": 0.0, "finish": 30.0}]}
+    pick = np.asarray(kitchen.object_pose("sugar")[0])
+    place = manipulation.motion.slot_xyz(kitchen, "sugar", "table_left")
+    midway = (pick + place) / 2
+    kitchen.reserved["coffee"] = np.array([midway[0], midway[1], 0.75 + OBJECTS["coffee"].height / 2])
+    assert clearance.collisions(kitchen, "sugar", manipulation.planned_waypoints(kitchen, "sugar", place),
+                                clearance.legs_of(pick, pick + [0, 0, 0.12], place + [0, 0, 0.12], place))
+    monkeypatch.setattr(clearance, "detours", lambda *a, **k: [])
+    record = execute(schedule, problem, kitchen=kitchen).records["0"]
+    assert any("no carry clear of the other items" in n for n in record.notes), record.notes
+    monkeypatch.undo()
+    kitchen.reset()
+    kitchen.reserved.clear()
+    record = execute(schedule, problem, kitchen=kitchen).records["0"]
+    assert not any("clear of the other items" in n for n in record.notes)
