@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from clients.client import CassiaClient
-from test_clients_support import service  # noqa: F401
+from test_clients_support import Service, seeded_copy, service  # noqa: F401
 
 CHROMIUM = "/usr/bin/chromium"
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,11 +38,12 @@ def browser():
 
 
 @contextmanager
-def open_page(browser, url: str, *, height: int = 1100, timeout: int = 90_000):
+def open_page(browser, url: str, *, height: int = 1100, timeout: int = 90_000,
+              width: int = 1280):
     """The service's web page at ``url``, loaded and ready; on leaving, its browser context
     is closed and the test fails if the page raised an uncaught script error. ``timeout``
     (ms) is generous: the machine running the suite may be loaded."""
-    context = browser.new_context(viewport={"width": 1280, "height": height})
+    context = browser.new_context(viewport={"width": width, "height": height})
     page = context.new_page()
     page.set_default_timeout(timeout)
     errors: list[str] = []
@@ -113,6 +114,16 @@ def test_request_without_token_is_refused_on_the_page(page):
     page.click(f"[data-service={SERVICE}] button.request")
     page.wait_for_function("document.querySelector('#request-status').textContent.includes('401')")
     assert page.locator("#gantt .bar").count() == 0
+    # the page says how to give the token, not only what the HTTP header should be
+    assert "API token field" in page.inner_text("#request-status")
+    assert "DATA_DIR/api-token" in page.inner_text("#request-status")
+    # a token no HTTP header can carry is refused by the form, not by a TypeError from fetch
+    page.fill("#token", "clé→😀")
+    page.click("#token-form button")
+    assert "not kept" in page.inner_text("#token-status")
+    page.click(f"[data-service={SERVICE}] button.request")
+    page.wait_for_function("document.querySelector('#request-status').textContent.includes('401')")
+    assert "TypeError" not in page.inner_text("#request-status")
 
 
 def test_declining_a_proposal(page, service):
@@ -137,6 +148,11 @@ def test_request_fills_the_gantt_live_and_moves_objects(page, service):
     page.wait_for_selector("#request-status[data-final=succeeded]")
     done = set(page.eval_on_selector_all("#gantt .bar.done", "ns => ns.map(n => n.dataset.task)"))
     assert done == tasks
+    # the proposals are asked again: the unpacked box proposes nothing any more
+    with CassiaClient(service.url) as c:
+        proposals = sorted(p.id for p in c.proposals())
+    page.wait_for_function("ids => JSON.stringify([...document.querySelectorAll('#proposals li')]"
+                           ".map(li => li.dataset.proposal).sort()) === JSON.stringify(ids)", arg=proposals)
     # the objects moved where their last task put them, as the knowledge base now says
     with CassiaClient(service.url) as c:
         state, objects = c.state(), c.objects.list()
@@ -159,6 +175,13 @@ def test_sparql_box_shows_rows(page, service):
     page.fill("#sparql-query", "SELEC oops")
     page.click("#sparql-form button")
     page.wait_for_function("document.querySelector('#sparql-status').textContent.includes('400')")
+    # a graph query the page cannot tell by its first word (a comment, one line) is a graph too
+    page.fill("#sparql-query", "# the masses\nPREFIX c: <http://cassia.dev/ont#> CONSTRUCT "
+                               "{ ?o c:mass ?m } WHERE { ?o c:mass ?m }")
+    page.click("#sparql-form button")
+    page.wait_for_selector("#sparql-results pre")
+    assert page.inner_text("#sparql-status") == "graph (Turtle)"
+    assert "mass" in page.inner_text("#sparql-results pre")
 
 
 def shot(page, name: str) -> None:
@@ -201,3 +224,135 @@ def test_gantt_marks_handovers(page):
         ["9", "M1", "9 (1/2)task 9 · M1 · 178.6–193.0 s", True, True],
         ["9", "M2", "9 (2/2)task 9 · M2 · 193.0–208.6 s", True, True]]
     assert drawn["links"] == 1
+
+
+def test_kitchen_and_controls_work_with_the_keyboard(page):
+    # every kitchen element is a named button one can Tab to and open with Enter or Space
+    names = page.eval_on_selector_all("#kitchen .clickable", "ns => ns.map(n => "
+                                      "[n.getAttribute('tabindex'), n.getAttribute('role'), "
+                                      "n.getAttribute('aria-label')])")
+    assert names and all(t == "0" and r == "button" and label for t, r, label in names)
+    assert page.get_by_role("button", name="actor CAPDI, available").count() == 1
+    assert page.get_by_role("textbox", name="SPARQL query").count() == 1
+    page.focus("#token")
+    for _ in range(20):  # bounded: CAPDI is among the first elements after the header
+        page.keyboard.press("Tab")
+        if page.evaluate("document.activeElement.dataset.id") == "CAPDI":
+            break
+    assert page.evaluate("document.activeElement.dataset.id") == "CAPDI"
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#details .caps")
+    assert "actor CAPDI" in page.inner_text("#details")
+    page.focus("[data-kind=surface][data-id=table]")
+    page.keyboard.press(" ")
+    page.wait_for_function("document.querySelector('#details h3').textContent === 'surface table'")
+
+
+def test_failed_reads_are_shown_not_thrown(page):
+    # open_page fails the test on an unhandled rejection; the page must show the problem
+    problem = '{"title": "Internal Server Error", "status": 500, "detail": "boom", "errors": []}'
+    page.route("**/composition", lambda r: r.fulfill(
+        status=500, content_type="application/problem+json", body=problem))
+    page.click(f"[data-service={SERVICE}] button.why")
+    page.wait_for_function("document.querySelector('#details .error')?.textContent.includes('500: boom')")
+    page.route("**/capabilities/*", lambda r: r.abort())
+    page.click("[data-kind=actor][data-id=M1]")
+    page.wait_for_function("document.querySelector('#details .error')?.textContent"
+                           ".includes('could not be reached')")
+    assert "actor M1" in page.inner_text("#details")
+
+
+def test_narrow_viewport_does_not_scroll_sideways(browser, service):
+    with open_page(browser, service.url, width=375, height=800) as page:
+        page.fill("#sparql-query", "SELECT ?s ?p ?o WHERE { ?s ?p ?o } LIMIT 20")
+        page.click("#sparql-form button")
+        page.wait_for_selector("table.results tbody tr")
+        widths = page.evaluate("[document.documentElement.scrollWidth, "
+                               "document.documentElement.clientWidth]")
+        assert widths[0] <= widths[1]  # the long IRIs scroll inside their panel
+        for panel in page.query_selector_all("main > section"):
+            box = panel.bounding_box()
+            assert box["x"] >= 0 and box["x"] + box["width"] <= 375
+        page.screenshot(path=str(ROOT / "artifacts" / "web-page-375.png"), full_page=True)
+
+
+def test_stream_replayed_after_a_reconnect_is_not_counted_twice(browser, service):
+    """The service answers every event from the first also to a reconnecting EventSource:
+    the page skips the ones it has seen (by id) and says the connection was lost meanwhile."""
+    with open_page(browser, service.url) as page:
+        first = []
+
+        def cut(route):  # the first stream ends after three events: the browser reconnects
+            if first:
+                return route.continue_()
+            text = route.fetch(timeout=60_000).text()  # the whole stream: it ends with the run
+            sep = "\r\n\r\n" if "\r\n\r\n" in text else "\n\n"
+            blocks = text.split(sep)
+            finished = [i for i, b in enumerate(blocks) if "event: task_finished" in b]
+            first.append(finished[1])  # the stream is cut after two finished tasks
+            route.fulfill(status=200, headers={"content-type": "text/event-stream"},
+                          body=sep.join(blocks[:finished[1] + 1]) + sep)
+
+        page.route("**/executions/*/events", cut)
+        page.fill("#token", service.token)
+        page.click("#token-form button")
+        page.click(f"[data-service={SERVICE}] button.request")
+        page.wait_for_function("document.querySelector('#request-status').textContent"
+                               ".includes('connection to the service lost, retrying… (2/14')")
+        page.wait_for_selector("#request-status[data-final]")
+        assert first
+        assert page.inner_text("#request-status").endswith("succeeded: 14/14 tasks")
+
+
+@pytest.fixture
+def slow_service(tmp_path_factory):
+    """A service of its own whose executions take about 30 s: time to reload, open a second
+    tab, or kill it while one runs."""
+    work = tmp_path_factory.mktemp("web-slow")
+    svc = Service(seeded_copy(tmp_path_factory.getbasetemp(), work / "data"), work / "serve.log")
+    svc.env["CASSIA_EXECUTION_TIME_SCALE"] = "5"
+    svc.start()
+    try:
+        yield svc
+    finally:
+        svc.stop()
+
+
+RUNNING_2 = "document.querySelector('#request-status').textContent.includes('running: 2/14')"
+
+
+def test_reload_and_second_tab_follow_the_running_execution(browser, slow_service):
+    with open_page(browser, slow_service.url) as page:
+        page.fill("#token", slow_service.token)
+        page.click("#token-form button")
+        page.click(f"[data-service={SERVICE}] button.request")
+        page.wait_for_function(RUNNING_2)
+        execution = page.inner_text("#request-status").split()[1]
+        page.reload()
+        page.wait_for_selector("body[data-ready=yes]")
+        with open_page(browser, slow_service.url) as other:  # a second tab
+            for p in (page, other):  # the state comes from the service, not from the tab
+                p.wait_for_function(f"document.querySelector('#request-status').textContent"
+                                    f".startsWith('execution {execution} running')")
+                assert p.locator("#gantt .bar").count() == 14
+            page.wait_for_selector("#request-status[data-final=succeeded]", timeout=120_000)
+            other.wait_for_selector("#request-status[data-final=succeeded]", timeout=120_000)
+            for p in (page, other):
+                assert p.inner_text("#request-status").endswith("succeeded: 14/14 tasks")
+                assert p.locator("#gantt .bar.done").count() == 14
+
+
+def test_service_gone_mid_execution_is_reported(browser, slow_service):
+    with open_page(browser, slow_service.url) as page:
+        page.fill("#token", slow_service.token)
+        page.click("#token-form button")
+        page.click(f"[data-service={SERVICE}] button.request")
+        page.wait_for_function(RUNNING_2)
+        slow_service.kill()
+        page.wait_for_function("document.querySelector('#request-status').textContent"
+                               ".includes('connection to the service lost')", timeout=30_000)
+        assert "error" in page.get_attribute("#request-status", "class").split()
+        page.fill("#sparql-query", "ASK { ?s ?p ?o }")  # and a read now says why it fails
+        page.click("#sparql-form button")
+        page.wait_for_function("document.querySelector('#sparql-status').textContent"
+                               ".includes('could not be reached')", timeout=30_000)

@@ -22,7 +22,12 @@ export async function api(path, { method = "GET", json, body, headers = {} } = {
     h["Content-Type"] = "application/json";
     body = JSON.stringify(json);
   }
-  const response = await fetch(path, { method, headers: h, body });
+  let response;
+  try {
+    response = await fetch(path, { method, headers: h, body });
+  } catch (e) { // no answer at all: the service is down or unreachable
+    throw new Error(`The service could not be reached (${e.message}).`);
+  }
   if (!response.ok) {
     let problem = {};
     try { problem = await response.json(); } catch { problem = { detail: response.statusText }; }
@@ -33,10 +38,15 @@ export async function api(path, { method = "GET", json, body, headers = {} } = {
   return type.includes("json") ? response.json() : response.text();
 }
 
+// How a user of the page gives the token (the answer to a 401 or 403).
+export const TOKEN_HINT = "Paste the service's API token in the API token field at the top " +
+  "(the service writes it to DATA_DIR/api-token, or uses CASSIA_API_TOKEN).";
+
 // A problem's fields as one line: "detail (loc: msg; ...)".
 export function describe(error) {
-  if (!(error instanceof ApiError)) return String(error);
+  if (!(error instanceof ApiError)) return error instanceof Error ? error.message : String(error);
   const fields = (error.problem.errors || []).map((e) => `${(e.loc || []).join(".")}: ${e.msg}`);
   return `${error.status}: ${error.problem.detail || error.message}` +
-         (fields.length ? ` (${fields.join("; ")})` : "");
+         (fields.length ? ` (${fields.join("; ")})` : "") +
+         (error.status === 401 || error.status === 403 ? ` ${TOKEN_HINT}` : "");
 }

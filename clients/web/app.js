@@ -1,6 +1,6 @@
 // Cassia's web page: the kitchen, the services offered now, a request's schedule filling in
 // live from its execution's server-sent events, suitability maps, and a SPARQL box.
-import { api, describe, setToken, token } from "./api.js";
+import { TOKEN_HINT, api, describe, setToken, token } from "./api.js";
 import { h } from "./dom.js";
 import { Gantt } from "./gantt.js";
 import { Kitchen } from "./kitchen.js";
@@ -10,6 +10,7 @@ const $ = (sel) => document.querySelector(sel);
 const kitchen = new Kitchen($("#kitchen"), showDetails);
 const gantt = new Gantt($("#gantt"));
 let model = null;
+let following = null; // the EventSource of the execution shown, if any
 
 function status(sel, text, error = false) {
   $(sel).textContent = text;
@@ -18,11 +19,18 @@ function status(sel, text, error = false) {
 
 // ---- token ----
 function showToken() {
-  $("#token-status").textContent = token() ? "token kept for this tab" : "no token: requests will be refused";
+  status("#token-status", token() ? "token kept for this tab"
+    : "no token: requests will be refused (paste the one in DATA_DIR/api-token)");
 }
 $("#token-form").addEventListener("submit", (e) => {
   e.preventDefault();
-  setToken($("#token").value.trim());
+  const value = $("#token").value.trim();
+  // An HTTP header carries no other characters (fetch would throw); the service's tokens are ASCII.
+  if (/[^\x20-\x7e]/.test(value)) {
+    status("#token-status", "not kept: a token is printable ASCII (as in DATA_DIR/api-token).", true);
+    return;
+  }
+  setToken(value);
   $("#token").value = "";
   showToken();
 });
@@ -56,7 +64,12 @@ async function showDetails(kind, record) {
   if (kind === "actor") {
     const up = model.state.actors[record.id] !== false;
     facts.append(h("dt", {}, "available"), h("dd", {}, up ? "yes" : "no"));
-    const caps = await Promise.all((record.capabilities || []).map((c) => api(`capabilities/${c}`)));
+    let caps = [];
+    try {
+      caps = await Promise.all((record.capabilities || []).map((c) => api(`capabilities/${c}`)));
+    } catch (e) {
+      parts.push(h("p", { class: "error" }, `capabilities: ${describe(e)}`));
+    }
     if (caps.length) {
       parts.push(h("h3", {}, "capabilities"), h("ul", { class: "caps" }, ...caps.map((c) =>
         h("li", {}, c.id, " ", h("small", {}, "⊑ " + c.ancestors.filter((a) => a !== c.id).join(", "))))));
@@ -76,9 +89,12 @@ async function setAvailable(id, available) {
     model.state = await api("state");
     kitchen.setAvailability(model.state.actors);
     await loadServices();
-    showDetails("actor", model.actors.find((a) => a.id === id));
+    await showDetails("actor", model.actors.find((a) => a.id === id));
+    $("#toggle-availability")?.focus(); // keep a keyboard user's place
   } catch (e) {
     $("#details").append(h("p", { class: "error" }, describe(e)));
+    const button = $("#toggle-availability");
+    if (button) button.disabled = false; // e.g. give the token, then try again
   }
 }
 
@@ -92,9 +108,10 @@ async function loadServices() {
       h("strong", {}, service || o.recipe), h("span", {}, `recipe ${o.recipe}`),
       o.possible ? h("span", {}, "offered")
                  : h("span", { class: "missing" }, `not offered: missing ${o.missing.join(", ")}`),
-      h("button", { class: "request", onclick: () => request(service), ...(o.possible && service ? {} : { disabled: "" }) },
-        "Request"),
-      h("button", { class: "why", onclick: () => showComposition(service) }, "Who and why?"));
+      h("button", { class: "request", "aria-label": `Request ${service || o.recipe}`, onclick: () => request(service),
+                    ...(o.possible && service ? {} : { disabled: "" }) }, "Request"),
+      h("button", { class: "why", "aria-label": `Who and why: ${service || o.recipe}`,
+                    onclick: () => showComposition(service) }, "Who and why?"));
   }));
   await loadProposals();
 }
@@ -121,7 +138,13 @@ async function decline(id) {
 
 // The skills composing a service: per task, the capable actors by competence now, and why.
 async function showComposition(service) {
-  const c = await api(`services/${service}/composition`);
+  let c;
+  try {
+    c = await api(`services/${service}/composition`);
+  } catch (e) {
+    $("#details").replaceChildren(h("h3", {}, `who does what in ${service}`), h("p", { class: "error" }, describe(e)));
+    return;
+  }
   $("#details").replaceChildren(h("h3", {}, `who does what in ${service}`),
     h("table", { class: "results composition" },
       h("thead", {}, h("tr", {}, ...["task", "capability", "chosen", "competence", "why"].map((t) => h("th", {}, t)))),
@@ -140,14 +163,27 @@ async function request(service) {
 async function start(text, send) {
   status("#request-status", text);
   delete $("#request-status").dataset.final;
+  // No second request from a double click while this one is on its way.
+  const buttons = [...document.querySelectorAll("button.request:enabled, button.accept:enabled")];
+  buttons.forEach((b) => { b.disabled = true; });
   let req;
   try {
     req = await send();
   } catch (e) {
     status("#request-status", describe(e), true);
     return;
+  } finally {
+    buttons.forEach((b) => { b.disabled = false; });
   }
-  loadProposals();
+  loadProposals().catch(() => {});
+  follow(req);
+}
+
+// Show a request's schedule and follow its execution's events. The stream starts from the
+// first event, also when the browser reconnects: events already seen (by id) are skipped.
+function follow(req) {
+  following?.close();
+  delete $("#request-status").dataset.final;
   const tasks = Object.fromEntries(req.problem.tasks.map((t) => [t.id, t]));
   // The chart starts as planned; a handover (the simulator's suitability stage) splits its
   // task's bar into one segment per agent at the times the item was let go.
@@ -157,15 +193,22 @@ async function start(text, send) {
   gantt.draw(shown);
   const total = new Set(req.schedule.assignments.map((a) => a.task)).size;
   let done = 0;
-  status("#request-status", `execution ${req.execution} running: 0/${total} tasks`);
-  const source = new EventSource(`executions/${req.execution}/events`);
-  source.addEventListener("task_started", (e) => {
-    const ev = JSON.parse(e.data);
+  const running = () => status("#request-status", `execution ${req.execution} running: ${done}/${total} tasks`);
+  running();
+  const source = following = new EventSource(`executions/${req.execution}/events`);
+  let seen = -1, lost = false;
+  const on = (type, handle) => source.addEventListener(type, (e) => {
+    const seq = e.lastEventId === "" ? NaN : Number(e.lastEventId);
+    if (seq <= seen) return; // replayed after a reconnect
+    if (!Number.isNaN(seq)) seen = seq;
+    if (lost) { lost = false; running(); }
+    handle(JSON.parse(e.data));
+  });
+  on("task_started", (ev) => {
     startedAt[ev.task] = ev.sim_time;
     mark(ev.task, "running");
   });
-  source.addEventListener("handover", (e) => {
-    const ev = JSON.parse(e.data);
+  on("handover", (ev) => {
     const planned = shown.assignments.find((a) => a.task === ev.task);
     const cuts = [startedAt[ev.task] ?? planned?.start ?? 0, ...(ev.times || []), ev.time];
     if (cuts.length !== ev.agents.length + 1) return;
@@ -175,25 +218,49 @@ async function start(text, send) {
     gantt.draw(shown);
     for (const [task, state] of Object.entries(marks)) gantt.mark(task, state);
   });
-  source.addEventListener("task_finished", (e) => {
-    const ev = JSON.parse(e.data);
+  on("task_finished", (ev) => {
     const ok = ev.outcome === "succeeded";
     mark(ev.task, ok ? "done" : "failed");
     const t = tasks[ev.task];
     if (ok && t && t.object && t.surface) kitchen.moveObject(t.object, t.surface);
-    status("#request-status", `execution ${req.execution} running: ${++done}/${total} tasks`);
+    done++;
+    running();
   });
-  source.addEventListener("execution_finished", async (e) => {
+  on("execution_finished", async (ev) => {
     source.close();
-    const ev = JSON.parse(e.data);
-    status("#request-status", `execution ${req.execution} ${ev.status}: ${done}/${total} tasks`, ev.status !== "succeeded");
-    model.state = await api("state");  // where the knowledge base now says the objects are
-    kitchen.placeObjects(model.state.objects);
+    if (following === source) following = null;
+    const text = `execution ${req.execution} ${ev.status}: ${done}/${total} tasks`;
+    status("#request-status", text, ev.status !== "succeeded");
+    try {
+      // where the knowledge base now says the objects are, and how each task ended
+      const [state, execution] = await Promise.all([api("state"), api(`executions/${req.execution}`)]);
+      model.state = state;
+      kitchen.placeObjects(state.objects);
+      for (const [task, p] of Object.entries(execution.tasks)) {
+        if (p.state !== "succeeded" && p.state !== "pending" && p.state !== "cancelled") mark(task, "failed");
+      }
+    } catch (e) {
+      status("#request-status", `${text}; could not show the outcome: ${describe(e)}`, true);
+    }
     $("#request-status").dataset.final = ev.status;
+    loadServices().catch(() => {}); // what is offered and proposed now
   });
   source.onerror = () => {
-    if (source.readyState === EventSource.CLOSED) status("#request-status", "event stream lost", true);
+    if (following !== source) return;
+    if (source.readyState === EventSource.CLOSED) {
+      status("#request-status", `execution ${req.execution}: event stream lost (${done}/${total} tasks seen)`, true);
+    } else { // the browser retries by itself
+      lost = true;
+      status("#request-status", `execution ${req.execution}: connection to the service lost, ` +
+             `retrying… (${done}/${total} tasks seen)`, true);
+    }
   };
+}
+
+// After a reload (or in another tab): follow the execution still running, if any.
+async function resume() {
+  const running = (await api("executions")).filter((x) => x.status === "running");
+  if (running.length && !following) follow(await api(`requests/${running[running.length - 1].request}`));
 }
 
 // ---- suitability maps (clients/web/suitability.js) ----
@@ -203,12 +270,13 @@ const loadSuitability = () => new SuitabilityViewer($("#suitability")).start();
 $("#sparql-form").addEventListener("submit", async (e) => {
   e.preventDefault();
   const query = $("#sparql-query").value;
-  const graph = /^\s*(PREFIX[^\n]*\n\s*)*(CONSTRUCT|DESCRIBE)/i.test(query);
   status("#sparql-status", "running…");
   try {
+    // The service picks by the query's form: results as JSON, graphs (CONSTRUCT, DESCRIBE) as Turtle.
     const result = await api("sparql", { method: "POST", body: query, headers: {
       "Content-Type": "application/sparql-query",
-      Accept: graph ? "text/turtle" : "application/sparql-results+json" } });
+      Accept: "application/sparql-results+json, text/turtle;q=0.9" } });
+    const graph = typeof result === "string";
     $("#sparql-results").replaceChildren(graph ? h("pre", {}, result) : resultTable(result));
     status("#sparql-status", graph ? "graph (Turtle)" :
       "boolean" in result ? "" : `${result.results.bindings.length} rows`);
@@ -230,5 +298,7 @@ function resultTable(result) {
 // ---- start ----
 showToken();
 Promise.all([load(), loadServices(), loadSuitability()])
+  .then(() => resume().catch((e) =>
+    status("#request-status", `could not look for a running execution: ${describe(e)}`, true)))
   .then(() => document.body.dataset.ready = "yes")
   .catch((e) => { document.body.dataset.ready = "error"; status("#request-status", describe(e), true); });

@@ -57,14 +57,23 @@ export class Kitchen {
     this.setAvailability(model.state.actors);
   }
 
+  // Each element is a button for the mouse and the keyboard (Tab to it, Enter or Space).
   clickable(g, kind, record) {
     g.classList.add("clickable");
     g.dataset.kind = kind;
     g.dataset.id = record.id;
-    g.addEventListener("click", () => {
+    g.dataset.name = `${kind} ${record.label || record.id}`;
+    g.setAttribute("tabindex", "0");
+    g.setAttribute("role", "button");
+    g.setAttribute("aria-label", g.dataset.name);
+    const select = () => {
       this.svg.querySelectorAll(".selected").forEach((n) => n.classList.remove("selected"));
       g.classList.add("selected");
       this.onSelect(kind, record);
+    };
+    g.addEventListener("click", select);
+    g.addEventListener("keydown", (e) => {
+      if (e.key === "Enter" || e.key === " ") { e.preventDefault(); select(); }
     });
   }
 
@@ -145,6 +154,7 @@ export class Kitchen {
       const up = actors[g.dataset.id] !== false;
       g.classList.toggle("available", up);
       g.classList.toggle("unavailable", !up);
+      g.setAttribute("aria-label", `${g.dataset.name}, ${up ? "available" : "unavailable"}`);
     }
   }
 }
