@@ -217,13 +217,15 @@ def name_taken(kb, kind: str, ident: str) -> bool:
 def create(kb, kind: str, data: Mapping) -> dict:
     """Create one record; an existing id (of any kind) raises KnowledgeError. Returns
     :func:`get`'s dict."""
-    if exists(kb, kind, data.get("id") if isinstance(data, Mapping) else None):
-        raise KnowledgeError(f"{kind} {data['id']!r} already exists", term=str(data["id"]))
-    if name_taken(kb, kind, data["id"]):
-        raise KnowledgeError(f"id {data['id']!r} is already the name of something else",
-                             term="id")
-    _, triples = build(kb, kind, data)
+    # Checks, build and write in one write transaction (under the write locks): two
+    # concurrent creates of one id must not both pass the checks and merge into one record.
     with kb._write():  # the read-back fails if the record is broken: then nothing is written
+        if exists(kb, kind, data.get("id") if isinstance(data, Mapping) else None):
+            raise KnowledgeError(f"{kind} {data['id']!r} already exists", term=str(data["id"]))
+        if name_taken(kb, kind, data["id"]):
+            raise KnowledgeError(f"id {data['id']!r} is already the name of something else",
+                                 term="id")
+        _, triples = build(kb, kind, data)
         kb.add_triples(triples, graph=_graph(kind))
         record = get(kb, kind, data["id"])
     kb.stale = True
@@ -232,10 +234,13 @@ def create(kb, kind: str, data: Mapping) -> dict:
 
 def update(kb, kind: str, ident: str, changes: Mapping) -> dict:
     """Replace the given fields of a record (others kept), in one transaction."""
-    current = get(kb, kind, ident)
-    merged = {**current, **dict(changes), "id": ident}
-    _, triples = build(kb, kind, merged)
+    # Read, merge and write in one write transaction (under the write locks): reading the
+    # record before taking them let a concurrent update of another field (another thread or
+    # process) be overwritten with the stale value read here, a write acknowledged and lost.
     with kb._write():  # the read-back fails if the record broke: then nothing is written
+        current = get(kb, kind, ident)
+        merged = {**current, **dict(changes), "id": ident}
+        _, triples = build(kb, kind, merged)
         kb.add_triples(triples, graph=_graph(kind), remove=_removals(kb, kind, ident))
         record = get(kb, kind, ident)
     kb.stale = True
@@ -244,8 +249,9 @@ def update(kb, kind: str, ident: str, changes: Mapping) -> dict:
 
 def delete(kb, kind: str, ident: str) -> None:
     """Delete a record, its recipe tasks and every triple that refers to it."""
-    get(kb, kind, ident)
-    kb.add_triples([], graph=_graph(kind), remove=_removals(kb, kind, ident, refs=True))
+    with kb._write():  # what to remove is read under the write locks, like update's
+        get(kb, kind, ident)
+        kb.add_triples([], graph=_graph(kind), remove=_removals(kb, kind, ident, refs=True))
     kb.stale = True
 
 

@@ -67,6 +67,10 @@ class KnowledgeBase:
         # exclusive=False: other processes may open the same file (owlready2 defaults to an
         # exclusive SQLite lock).
         world.set_backend(filename=filename or ":memory:", exclusive=False)
+        # owlready2 writes its table statistics (ANALYZE) when it opens a store and leaves
+        # that transaction open: its write lock would keep every other process from writing
+        # ("database is locked") until this one wrote something.
+        world.graph.db.commit()
         kb = cls(world, filename, reasoner)
         kb._load_graph_ids()
         if kb._needs_init(seed):
@@ -79,15 +83,18 @@ class KnowledgeBase:
                     kb._load_graph_ids()
                 if not kb._has_subjects(ONTOLOGY_GRAPH):
                     kb.load_ontology(ONTOLOGY_FILE)
-                seeding = seed and not kb._has_subjects(INSTANCES_GRAPH)
-                if seeding:
+                if seed and not kb._has_subjects(INSTANCES_GRAPH):
                     from .seed import seed_kitchen
                     seed_kitchen(kb)
-            if seeding:
-                kb.reason(reasoner)
+                    # In the seed's transaction: a kill -9 during the first start leaves an
+                    # empty store (seeded again on the next open), never a seeded kitchen
+                    # without its inferred graph (which no later open would rebuild).
+                    kb.reason(reasoner)
         if kb.reasoner_used is None:
             from .reasoning import last_reasoner
             kb.reasoner_used = last_reasoner(kb)
+        if seed and kb.reasoner_used is None and kb._has_subjects(INSTANCES_GRAPH):
+            kb.reason(reasoner)  # seeded but never reasoned (a store an older version left)
         return kb
 
     def close(self) -> None:
@@ -151,6 +158,11 @@ class KnowledgeBase:
                          write_c=self._cs([write_graph])[0])
 
     # ---- transactions ----
+    def transaction(self):
+        """Writes inside ``with kb.transaction():`` commit together or not at all (a kill -9
+        leaves none of them); nested transactions join the outermost."""
+        return self._write()
+
     @contextmanager
     def _write(self) -> Iterator[None]:
         """One write transaction: commit on success, roll back on any exception. Nested

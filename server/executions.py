@@ -246,8 +246,14 @@ class ExecutionRunner:
                      obj: str | None = None, surface: str | None = None) -> None:
         """Keep the task as an action; when given, the object's new location (on
         ``surface``). A location the knowledge base refuses is logged, not fatal: the
-        action itself is kept."""
+        action itself is kept. Both land in one transaction: a kill -9 between them left the
+        action (the task done, says SPARQL) without the object's move (and the execution
+        record, saved after, showed the task unfinished)."""
         def write() -> None:
+            with self.kb.transaction():
+                write_both()
+
+        def write_both() -> None:
             kb_state.record_action(self.kb, f"{ex.recipe}.task_{task}", progress["robot"],
                                    progress.get("started") or progress["finished"],
                                    progress["finished"], outcome)

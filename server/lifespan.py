@@ -9,10 +9,12 @@ started are stopped and the knowledge base is closed before the error propagates
 """
 from __future__ import annotations
 
+import fcntl
 import importlib
 import logging
-from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Callable, Iterator
+from contextlib import asynccontextmanager, contextmanager
+from pathlib import Path
 from typing import Protocol
 
 from fastapi import FastAPI
@@ -44,12 +46,48 @@ def load_factory(spec: str) -> Callable[[FastAPI], Startable]:
     return getattr(importlib.import_module(module), name)
 
 
+LOCK_FILE = "service.lock"  # in the data directory: held by the one service using it
+
+
+class DataDirInUse(RuntimeError):
+    """Another service (process) already serves from this data directory."""
+
+
+@contextmanager
+def data_dir_lock(settings: Settings) -> Iterator[None]:
+    """Hold ``DATA_DIR/service.lock`` (an exclusive ``flock``) for the service's lifetime. A
+    second service on the same data directory is refused at startup: it would restore the
+    first one's running executions as ``interrupted`` and overwrite their records, and each
+    would list different requests. The kernel drops the lock when the holder dies, even by
+    ``kill -9``, so a restart never needs a manual repair."""
+    data_dir = Path(settings.data_dir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    path = data_dir / LOCK_FILE
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise DataDirInUse(f"another Cassia service is already using the data directory "
+                               f"{data_dir} (it holds {path}); stop it or use another "
+                               "data directory") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def make_lifespan(settings: Settings, open_kb: Callable[[Settings], KnowledgeBaseLike],
                   extra: tuple[Callable[[FastAPI], Startable], ...] = ()):
     """The lifespan context for :func:`server.app.create_app`."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        with data_dir_lock(settings):
+            async with _lifespan(app):
+                yield
+
+    @asynccontextmanager
+    async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         token, token_file = ensure_api_token(settings)
         app.state.api_token = token
         app.state.api_token_file = token_file

@@ -4,9 +4,10 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
-from ontology import INSTANCES_GRAPH, KnowledgeBase
+from ontology import INFERRED_GRAPH, INSTANCES_GRAPH, KnowledgeBase, crud
 
 N = 150000  # triples in the big write: ~3 s, so a kill after 0.5 s lands inside it
 
@@ -119,3 +120,86 @@ def test_reader_in_another_process_never_sees_half_a_write(tmp_path):
             reader.kill()
     seen = {int(x) for x in out.split()}
     assert seen and seen <= {1, n + 1}, seen
+
+
+def test_an_open_store_does_not_keep_another_process_from_writing(tmp_path):
+    # owlready2 wrote its statistics when opening an existing store and left that transaction
+    # open: its write lock made every other process's write fail ("database is locked") while
+    # this one stayed idle, e.g. an execution's record in a service while `cassia kb` ran.
+    path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(path, seed=False).close()
+    kb = KnowledgeBase.open(path, seed=False)  # open and idle
+    try:
+        proc = _child(path, 10)
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == 0 and "done" in out
+        assert _masses(path) == 10
+    finally:
+        kb.close()
+
+
+FIRST_OPEN = textwrap.dedent("""
+    import sys, time
+    import ontology.reasoning as reasoning
+    run = reasoning.run_reasoner
+    def slow(kb, reasoner):  # the first start's reasoning, long enough to be killed in
+        print("reasoning", flush=True)
+        time.sleep(60)
+        return run(kb, reasoner)
+    reasoning.run_reasoner = slow
+    from ontology import KnowledgeBase
+    KnowledgeBase.open(sys.argv[1], seed=True, reasoner="owlrl").close()
+""")
+
+
+def test_kill_9_while_the_first_start_reasons_leaves_no_unreasoned_kitchen(tmp_path):
+    # The seed used to be committed before the reasoning ran: killed in between, the store
+    # kept the kitchen without its inferred graph, and no later open reasoned again.
+    path = tmp_path / "kb.sqlite"
+    proc = subprocess.Popen([sys.executable, "-c", FIRST_OPEN, str(path)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "reasoning"
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    kb = KnowledgeBase.open(path, seed=False)  # as the kill left it: nothing or everything
+    try:
+        assert kb.count(INSTANCES_GRAPH) <= 1 or kb.reasoner_used is not None
+    finally:
+        kb.close()
+    kb = KnowledgeBase.open(path, seed=True, reasoner="owlrl")  # the next start
+    try:
+        assert kb.reasoner_used == "owlrl" and kb.count(INFERRED_GRAPH) > 1
+        assert {o["id"] for o in crud.list_(kb, "object")} >= {"sugar", "milk"}
+    finally:
+        kb.close()
+
+
+def test_concurrent_updates_of_one_record_keep_both_changes(tmp_path, monkeypatch):
+    # An update read the record before taking the write lock: a concurrent update of another
+    # field (another thread or process) was overwritten with the stale value, though both
+    # had returned success.
+    kb = KnowledgeBase.open(tmp_path / "kb.sqlite", seed=False)
+    try:
+        crud.create(kb, "object", {"id": "tin", "mass": 1.0, "label": "old"})
+        build, in_build, label_done = crud.build, threading.Event(), threading.Event()
+
+        def paused_build(*args, **kwargs):  # the mass update pauses after reading the record
+            if threading.current_thread().name == "mass":
+                in_build.set()
+                label_done.wait(timeout=1.0)  # fixed: the label update waits for the lock
+            return build(*args, **kwargs)
+
+        monkeypatch.setattr(crud, "build", paused_build)
+        mass = threading.Thread(target=crud.update, args=(kb, "object", "tin", {"mass": 2.0}),
+                                name="mass")
+        mass.start()
+        assert in_build.wait(timeout=30)
+        crud.update(kb, "object", "tin", {"label": "new"})
+        label_done.set()
+        mass.join(timeout=30)
+        got = crud.get(kb, "object", "tin")
+        assert (got["mass"], got["label"]) == (2.0, "new")
+    finally:
+        kb.close()

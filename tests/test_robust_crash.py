@@ -12,8 +12,10 @@ import sys
 import time
 
 import httpx
+import pytest
 
 from server.knowledge import KB_FILE
+from service_process import uvicorn_factory_command
 from test_robust_support import (AUTH, TOKEN, Service,  # noqa: F401
                                  robust_seeded_kb, seeded_data_dir)
 
@@ -151,5 +153,93 @@ def test_objects_written_during_kill_9_exist_whole_or_not_at_all(tmp_path,
         assert httpx.get(f"{svc.url}/objects/{nxt}").status_code == 404
         r = httpx.post(f"{svc.url}/objects", json={"id": nxt, **OBJECT_FIELDS}, headers=AUTH)
         assert r.status_code == 201, r.text
+    finally:
+        svc.stop()
+
+
+def test_a_second_service_on_the_same_data_dir_is_refused(tmp_path,
+                                                          robust_seeded_kb):  # noqa: F811
+    # A second service used to start: it restored the first one's running execution as
+    # "interrupted" into the shared records, and the two listed different executions.
+    data = seeded_data_dir(tmp_path, robust_seeded_kb)
+    first = Service(data, tmp_path / "first.log", CASSIA_EXECUTION_TIME_SCALE="5").start()
+    second = Service(data, tmp_path / "second.log")
+    try:
+        r = httpx.post(f"{first.url}/services/{SERVICE}/requests", json={}, headers=AUTH,
+                       timeout=60)
+        assert r.status_code == 201, r.text
+        ident = r.json()["execution"]
+        with pytest.raises(RuntimeError, match="already using the data directory"):
+            second.start()
+        assert httpx.get(f"{first.url}/executions/{ident}").json()["status"] == "running"
+        db = sqlite3.connect(data / "records.sqlite3")
+        try:
+            (doc,) = db.execute("SELECT doc FROM records WHERE kind = 'execution'").fetchone()
+        finally:
+            db.close()
+        assert json.loads(doc)["status"] == "running"  # not marked interrupted by the other
+    finally:
+        first.kill()
+        second.stop()  # in case it started after all
+    second.start()  # kill -9 released the data directory: no manual repair
+    try:
+        assert httpx.get(f"{second.url}/executions/{ident}").json()["status"] == "interrupted"
+    finally:
+        second.stop()
+
+
+PAUSED_APP = """
+import time
+from ontology import state
+from server.app import create_app
+
+record_event = state.record_event
+moves = []
+
+def paused(kb, entity, kind, *args, **kwargs):  # between a task's action and its object's move
+    if kind == "location":
+        moves.append(entity)
+        if len(moves) == 2:  # the first finished task is written whole, the second paused
+            print("PAUSED", entity, flush=True)
+            time.sleep(60)
+    return record_event(kb, entity, kind, *args, **kwargs)
+
+state.record_event = paused
+
+def app():
+    return create_app()
+"""
+
+
+def test_a_finished_task_is_kept_whole_or_not_at_all(tmp_path, robust_seeded_kb):  # noqa: F811
+    # A finished task was written as two transactions, its action then its object's new
+    # place: killed in between, the episodic memory said the task succeeded (SPARQL) while
+    # the object had not moved and the execution showed the task interrupted (REST).
+    data = seeded_data_dir(tmp_path, robust_seeded_kb)
+    (tmp_path / "paused_app.py").write_text(PAUSED_APP)
+    svc = Service(data, tmp_path / "service.log", CASSIA_EXECUTION_TIME_SCALE="50",
+                  CASSIA_EXECUTOR="replay", PYTHONPATH=str(tmp_path))
+    svc.command = uvicorn_factory_command("paused_app:app")
+    svc.start()
+    try:
+        r = httpx.post(f"{svc.url}/services/{SERVICE}/requests", json={}, headers=AUTH,
+                       timeout=60)
+        assert r.status_code == 201, r.text
+        ident = r.json()["execution"]
+        poll(lambda: "PAUSED" in svc.log(), limit_s=60)
+    finally:
+        svc.kill()
+    svc.command = Service(data, tmp_path / "service.log").command  # the plain app again
+    svc.start()
+    try:
+        record = httpx.get(f"{svc.url}/executions/{ident}").json()
+        assert record["status"] == "interrupted"
+        query = ("PREFIX c: <http://cassia.dev/ont#> SELECT ?t WHERE "
+                 "{ ?a a c:ExecutedAction ; c:executesTask ?t }")
+        rows = httpx.get(f"{svc.url}/sparql", params={"query": query},
+                         headers={"Accept": "application/sparql-results+json"}).json()
+        done = {b["t"]["value"].rsplit("task_", 1)[1] for b in rows["results"]["bindings"]}
+        shown = {t for t, p in record["tasks"].items() if p["state"] == "succeeded"}
+        assert len(shown) == 1 and done == shown  # the knowledge base and the record agree
     finally:
         svc.stop()

@@ -177,13 +177,14 @@ def _no_build(key, on_stage):
     raise RuntimeError("this test must not build")
 
 
-def test_a_new_app_reads_the_stored_maps_without_building(app, data_dir, built):
+def test_a_new_app_reads_the_stored_maps_without_building(app, data_dir, built, tmp_path):
     ready = built[2].json()
     # The same code version as the first app's (the hash covers files others may be editing).
     maps = SuitabilityMaps(_maps_dir(data_dir), build=_no_build,
                            version=app.state.suitability.version)
     assert MapKey("kitchen-sim1", "pasta", 0.05) in maps.on_disk()
-    with TestClient(_app(data_dir, maps)) as c:
+    # another data directory (the first app's service holds its own): the maps are the same
+    with TestClient(_app(tmp_path, maps)) as c:
         assert {"object": "pasta", "resolution": 0.05, "status": "stored"} in \
             c.get("/suitability").json()["maps"]
         r = c.get("/suitability/M1")  # no wait asked: a stored set is read, not 202
@@ -192,10 +193,11 @@ def test_a_new_app_reads_the_stored_maps_without_building(app, data_dir, built):
 
 
 def test_another_code_version_is_not_served_and_a_failed_build_is_500_then_retried(data_dir,
-                                                                                   built):
+                                                                                   built,
+                                                                                   tmp_path):
     maps = SuitabilityMaps(_maps_dir(data_dir), build=_no_build, version="other")
     assert maps.on_disk() == []
-    with TestClient(_app(data_dir, maps), raise_server_exceptions=False) as c:
+    with TestClient(_app(tmp_path, maps), raise_server_exceptions=False) as c:
         for expected_builds in (1, 2):  # the failure is not cached: the next request rebuilds
             r = c.get("/suitability/M1", params=WAIT)
             assert r.status_code == 500
