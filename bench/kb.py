@@ -9,6 +9,11 @@ only) and the very same SPARQL text run by rdflib over an in-memory ``rdflib.Gra
 the same triples. Prints p50/p99 in milliseconds and the ratio kb/rdflib (< 1: kb is faster).
 Target (issue 2): p50 under 2 ms at 10k facts.
 
+Then a bulk ``INSERT DATA { GRAPH <state> { ... } }`` (the form rdflib's SPARQLUpdateStore.addN
+sends) of 500 and 1500 (with --full also 5000) triples through ``kb.update``: the data-only fast
+parser against rdflib's parser (``parse_update_slow``) in the same run, parse + apply, with the
+ratio slow/fast (> 1: the fast path is faster).
+
     .venv/bin/python bench/kb.py [--full] [--repeat N]
 """
 from __future__ import annotations
@@ -27,7 +32,7 @@ from rdflib.namespace import RDF  # noqa: E402
 from rdflib.plugins.sparql import prepareQuery  # noqa: E402
 
 from ontology import KnowledgeBase, queries  # noqa: E402
-from ontology.vocab import CASSIA, DATA, INSTANCES_GRAPH  # noqa: E402
+from ontology.vocab import CASSIA, DATA, INSTANCES_GRAPH, STATE_GRAPH  # noqa: E402
 
 LEAVES = ["Grasping", "PickAndPlace", "Transport", "Handover", "DoorActuation", "Heating",
           "WaterDispensing", "Navigation", "PersonRobotInteraction", "ObjectDetection",
@@ -104,7 +109,40 @@ def main() -> int:
         print(f"{facts:>8} {len(answer):>7} {k50:>8.2f} {k99:>8.2f} {r50:>10.2f} "
               f"{r99:>10.2f} {k50 / r50:>9.2f}")
         kb.close()
+    insert_data_bench([500, 1500] + ([5000] if args.full else []))
     return 0
+
+
+def bulk_insert(n: int) -> str:
+    lines = [f'<{DATA}b{i % 97}> <{CASSIA}p{i % 7}> "value {i}"@en .' if i % 3 == 0 else
+             f"<{DATA}b{i % 97}> <{CASSIA}p{i % 7}> {i / 8} ." if i % 3 == 1 else
+             f"<{DATA}b{i % 97}> <{CASSIA}p{i % 7}> <{DATA}o{i}> ." for i in range(n)]
+    return f"INSERT DATA {{ GRAPH <{STATE_GRAPH}> {{\n" + "\n".join(lines) + "\n} }"
+
+
+def insert_data_bench(sizes: list[int]) -> None:
+    """Fast vs rdflib's parser for INSERT DATA, parse + apply, on fresh stores each."""
+    from ontology import sparql as ksparql
+
+    print(f"\n{'triples':>8} {'chars':>8} {'fast s':>8} {'rdflib s':>9} {'ratio':>7}   "
+          "(INSERT DATA parse + apply; ratio = rdflib / fast)")
+    real = ksparql.parse_data_update
+    for n in sizes:
+        text = bulk_insert(n)
+        times = []
+        for fast in (True, False):
+            kb = KnowledgeBase.open(None, seed=False)
+            ksparql.parse_data_update = real if fast else (lambda _text: None)
+            try:
+                t0 = time.perf_counter()
+                kb.update(text)
+                times.append(time.perf_counter() - t0)
+                assert kb.count(STATE_GRAPH) >= n, "not every triple was stored"
+            finally:
+                ksparql.parse_data_update = real
+                kb.close()
+        print(f"{n:>8} {len(text):>8} {times[0]:>8.3f} {times[1]:>9.3f} "
+              f"{times[1] / times[0]:>7.1f}")
 
 
 if __name__ == "__main__":

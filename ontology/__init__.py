@@ -8,11 +8,12 @@ roots (information, operation); the environment state is context; all stored in 
   ``crud``: plain-dict create/read/update/delete; ``seed``: the evaluation kitchen.
 """
 from . import crud, queries, state, terms
-from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError
+from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
 from .kb import STORE_FILE, KnowledgeBase
 from .vocab import (CASSIA, DATA, GRAPHS, HISTORY_GRAPH, INFERRED_GRAPH, INSTANCES_GRAPH,
                     ONTOLOGY_GRAPH, STATE_GRAPH)
 
-__all__ = ["KnowledgeBase", "STORE_FILE", "KnowledgeError", "SparqlSyntaxError", "QueryTimeout", "CASSIA",
+__all__ = ["KnowledgeBase", "STORE_FILE", "KnowledgeError", "SparqlSyntaxError", "QueryTimeout",
+           "UpdateTooLarge", "CASSIA",
            "DATA", "GRAPHS", "ONTOLOGY_GRAPH", "INSTANCES_GRAPH", "INFERRED_GRAPH",
            "STATE_GRAPH", "HISTORY_GRAPH", "crud", "queries", "state", "terms"]

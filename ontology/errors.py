@@ -21,3 +21,8 @@ class SparqlSyntaxError(KnowledgeError):
 
 class QueryTimeout(KnowledgeError):
     """A query or update that ran past its ``timeout_s``; nothing was changed."""
+
+
+class UpdateTooLarge(KnowledgeError):
+    """An update longer than the caller's limit for rdflib's (slow) parser, and not one of
+    the data-only forms (INSERT DATA / DELETE DATA) the fast parser takes."""

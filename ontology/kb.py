@@ -231,17 +231,20 @@ class KnowledgeBase:
     def update(self, sparql: str, *, timeout_s: float | None = None,
                init_bindings: Mapping[str, rdflib.term.Node] | None = None,
                using_graph_uris: Sequence[str] = (),
-               using_named_graph_uris: Sequence[str] = ()) -> None:
+               using_named_graph_uris: Sequence[str] = (),
+               slow_max_chars: int | None = None) -> None:
         """Run a SPARQL 1.1 Update in one transaction (all or nothing). Triples inserted
         without ``GRAPH`` go to the instances graph; deletes without ``GRAPH`` act on all.
         ``using_graph_uris`` (the protocol's ``using-graph-uri``) makes the merge of those
-        graphs the default graph of every ``WHERE``; ``using_named_graph_uris`` is refused."""
+        graphs the default graph of every ``WHERE``; ``using_named_graph_uris`` is refused.
+        INSERT DATA / DELETE DATA requests are parsed by a fast parser of their own; any
+        other update longer than ``slow_max_chars`` raises UpdateTooLarge unparsed."""
         if using_named_graph_uris:
             raise KnowledgeError("using-named-graph-uri is not supported: use GRAPH in the "
                                  "WHERE clause", term="using-named-graph-uri")
         if not isinstance(sparql, str):
             raise KnowledgeError("sparql must be a string", term="sparql")
-        parsed = _sparql.parse_update(sparql)
+        parsed = _sparql.parse_update(sparql, slow_max_chars=slow_max_chars)
         _sparql.check_update(parsed, using_graph_uris)
         bindings = {rdflib.Variable(k): v for k, v in (init_bindings or {}).items()}
         with self._write():

@@ -32,7 +32,8 @@ from rdflib.plugins.sparql.sparql import Prologue, Query, Update
 from rdflib.plugins.sparql.update import evalUpdate
 from rdflib.query import Result
 
-from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError
+from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
+from .sparql_data import DataSyntaxError, DataTermError, parse_data_update
 from .store import QuadStore
 
 # FROM and USING name graphs of this store: rdflib must never fetch them from the web. With
@@ -62,8 +63,41 @@ def parse_query(text: str) -> Query:
         raise SparqlSyntaxError(f"bad SPARQL query: {exc}", term=_term_of(exc)) from exc
 
 
-def parse_update(text: str) -> Update:
-    """Parse and translate a SPARQL update; a syntax error raises :class:`SparqlSyntaxError`."""
+# Data-only updates (INSERT DATA / DELETE DATA) up to this size report a syntax error with
+# rdflib's own message (its parser is still quick there); longer ones with the fast parser's.
+FAST_ERRORS_FROM_CHARS = 32 * 1024
+
+
+def parse_update(text: str, *, slow_max_chars: int | None = None) -> Update:
+    """Parse and translate a SPARQL update; a syntax error raises :class:`SparqlSyntaxError`.
+
+    INSERT DATA / DELETE DATA requests go through :func:`ontology.sparql_data.
+    parse_data_update` (linear, no parse lock; the same ``Update`` as rdflib's), everything
+    else through rdflib's parser. With ``slow_max_chars``, an update longer than that which
+    the fast parser does not take raises :class:`UpdateTooLarge` instead of being parsed."""
+    try:
+        fast = parse_data_update(text)
+    except DataSyntaxError as exc:
+        if len(text) > FAST_ERRORS_FROM_CHARS:
+            raise SparqlSyntaxError(f"SPARQL update syntax error at line {exc.lineno}, column "
+                                    f"{exc.col}: {exc.msg}", term=_near(exc.text, exc.loc)) \
+                from exc
+        fast = None  # small: rdflib's parser finds the error and words it
+    except DataTermError as exc:
+        if len(text) > FAST_ERRORS_FROM_CHARS:
+            raise SparqlSyntaxError(f"bad SPARQL update: {exc}", term=_term_of(exc)) from exc
+        fast = None
+    if fast is not None:
+        return fast
+    if slow_max_chars is not None and len(text) > slow_max_chars:
+        raise UpdateTooLarge(f"the update has {len(text)} characters; at most {slow_max_chars} "
+                             "are parsed unless it is only INSERT DATA / DELETE DATA",
+                             term="update")
+    return parse_update_slow(text)
+
+
+def parse_update_slow(text: str) -> Update:
+    """:func:`parse_update` by rdflib's parser only (the reference for the fast path)."""
     try:
         with PARSE_LOCK:
             translated = translateUpdate(sparql_parser.parseUpdate(text))
@@ -350,6 +384,6 @@ class deadline_guard:
         return False
 
 
-__all__ = ["parse_query", "parse_update", "split_dataset", "check_update", "run_query",
+__all__ = ["parse_query", "parse_update", "parse_update_slow", "split_dataset", "check_update", "run_query",
            "run_update", "deadline_guard", "select", "native_rows", "native_result",
            "PARSE_LOCK"]

@@ -12,12 +12,12 @@ from typing import Any, Protocol, TypeVar
 import anyio.to_thread
 from fastapi import Request
 
-from ontology import STORE_FILE, KnowledgeError, QueryTimeout, SparqlSyntaxError
+from ontology import STORE_FILE, KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
 
 from server.settings import Settings
 
 __all__ = ["KnowledgeBaseLike", "KnowledgeError", "QueryTimeout", "SparqlSyntaxError",
-           "get_kb", "open_knowledge_base", "run_blocking"]
+           "UpdateTooLarge", "get_kb", "open_knowledge_base", "run_blocking"]
 
 T = TypeVar("T")
 
@@ -32,7 +32,8 @@ class KnowledgeBaseLike(Protocol):
     def query(self, sparql: str, *, default_graph_uris: Any = (), named_graph_uris: Any = (),
               timeout_s: float | None = None) -> Any: ...
 
-    def update(self, sparql: str, *, timeout_s: float | None = None) -> None: ...
+    def update(self, sparql: str, *, timeout_s: float | None = None,
+               slow_max_chars: int | None = None) -> None: ...
 
     def close(self) -> None: ...
 

@@ -25,6 +25,14 @@ class Settings(BaseSettings):
     # minutes. 128 Ki characters parse in well under the default time limit.
     sparql_max_chars: int = Field(128 * 1024, gt=0,
                                   description="Longer SPARQL queries and updates get 413.")
+    # INSERT DATA / DELETE DATA (bulk loads: rdflib's SPARQLUpdateStore.addN, SPARQLWrapper)
+    # have a linear parser of their own (~35 µs per triple), outside the parse lock: they may
+    # be this long. The body still has to fit max_body_bytes (a form-encoded update grows by
+    # its percent-escapes), and applying them still has to fit sparql_timeout_s.
+    sparql_data_max_chars: int = Field(
+        16 * 1024 * 1024, gt=0,
+        description="Longer INSERT DATA / DELETE DATA updates get 413 (also bounded by "
+                    "max_body_bytes); other updates and queries keep sparql_max_chars.")
     execution_time_scale: float = Field(
         1.0, gt=0, description="Simulated seconds per wall second when executing schedules.")
     executor: Literal["auto", "replay", "pybullet"] = Field(

@@ -176,6 +176,13 @@ def declares_dataset(update: str) -> bool:
     protocol forbids combining with ``using-graph-uri`` / ``using-named-graph-uri`` (§2.2.3)."""
     from rdflib.plugins.sparql.parser import parseUpdate
 
+    from ontology.sparql_data import parse_data_update
+
+    try:
+        if parse_data_update(update) is not None:
+            return False  # only INSERT DATA / DELETE DATA: no dataset clauses
+    except Exception:  # a syntax error: the knowledge base reports it
+        return False
     try:
         with PARSE_LOCK:
             parsed = parseUpdate(update)

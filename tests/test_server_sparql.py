@@ -348,7 +348,8 @@ async def test_overlong_query_or_update_is_413_before_parsing(tmp_path):
     app = create_app(make_settings(tmp_path, sparql_max_chars=200), open_kb=open_unseeded)
     async for client in _client(app):
         long_query = SELECT + " #" + "x" * 200
-        long_update = f'INSERT DATA {{ <{EX}a> <{EX}p> "{"x" * 200}" }}'
+        # (INSERT DATA / DELETE DATA have a fast parser and their own limit: see below)
+        long_update = f'INSERT {{ <{EX}a> <{EX}p> "{"x" * 200}" }} WHERE {{ }}'
         for r in (await client.get("/sparql", params={"query": long_query}),
                   await client.post("/sparql", data={"query": long_query}),
                   await client.post("/sparql", data={"update": long_update}, headers=AUTH),
@@ -406,3 +407,102 @@ async def test_form_and_url_bytes_outside_their_charset_are_400_not_replaced(cli
     r = await client.get("/sparql", params={
         "query": f"SELECT ?o WHERE {{ ?s <{EX}p> ?o }} ORDER BY ?o"})
     assert [b["o"]["value"] for b in r.json()["results"]["bindings"]] == ["café", "café ☕"]
+
+
+def _addn_updates(quads) -> list[str]:
+    """The update texts rdflib's SPARQLUpdateStore.addN sends (captured, not sent: this app
+    runs in-process; tests/test_server_process.py drives a real SPARQLUpdateStore)."""
+    from rdflib.plugins.stores.sparqlstore import SPARQLUpdateStore
+
+    sent: list[str] = []
+
+    class Capturing(SPARQLUpdateStore):
+        def _update(self, update):
+            sent.append(update)
+
+    store = Capturing("http://unused/sparql", "http://unused/sparql")
+    store.addN(quads)
+    return sent
+
+
+async def _count(client, graph: str) -> int:
+    r = await client.get("/sparql", params={
+        "query": f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"})
+    return int(r.json()["results"]["bindings"][0]["n"]["value"])
+
+
+async def test_bulk_insert_data_of_20000_triples_is_stored_completely(client):
+    """rdflib's SPARQLUpdateStore.addN sends one INSERT DATA { GRAPH <g> { ... } } with every
+    triple: 20,000 (about 1.6 MB) were a 413 (sparql_max_chars) and would take rdflib's
+    parser far over an hour; the data-only fast path takes seconds."""
+    import time
+
+    from rdflib import Literal, URIRef
+    from rdflib.graph import Graph
+
+    state, inst = Graph(identifier=URIRef(STATE_GRAPH)), Graph(identifier=URIRef(INSTANCES_GRAPH))
+    quads = []
+    for i in range(20_000):
+        obj = (Literal(f"value {i} \"é\"\n", lang="en") if i % 4 == 0 else Literal(i) if i % 4 == 1
+               else Literal(i / 7) if i % 4 == 2 else URIRef(f"{EX}o{i}"))
+        quads.append((URIRef(f"{EX}s{i % 113}"), URIRef(f"{EX}p{i % 5}"), obj,
+                      state if i % 10 else inst))
+    updates = _addn_updates(quads)
+    assert len(updates) == 1 and len(updates[0]) > 128 * 1024
+    before_state, before_inst = await _count(client, STATE_GRAPH), await _count(client, INSTANCES_GRAPH)
+    t0 = time.perf_counter()
+    r = await client.post("/sparql", content=updates[0].encode(), headers={
+        **AUTH, "Content-Type": "application/sparql-update; charset=UTF-8"})
+    elapsed = time.perf_counter() - t0
+    assert r.status_code == 204, r.text
+    assert elapsed < 90, elapsed  # a few seconds
+    assert await _count(client, STATE_GRAPH) - before_state == 18_000
+    assert await _count(client, INSTANCES_GRAPH) - before_inst == 2_000
+    r = await client.get("/sparql", params={
+        "query": f'ASK {{ GRAPH <{STATE_GRAPH}> {{ <{EX}s4> <{EX}p4> "value 4 \\"é\\"\\n"@en }} }}'})
+    assert r.json()["boolean"] is True
+
+
+async def test_malformed_big_insert_data_is_400_and_changes_nothing(client):
+    lines = [f'<{EX}m{i}> <{EX}p> "v{i}" .' for i in range(5000)]
+    lines[4321] = f'<{EX}m4321> <{EX}p> "v4321 .'  # unterminated string
+    update = f"INSERT DATA {{ GRAPH <{STATE_GRAPH}> {{\n" + "\n".join(lines) + "\n} }"
+    assert len(update) > 128 * 1024
+    before = await _count(client, STATE_GRAPH)
+    r = await client.post("/sparql", content=update, headers={
+        **AUTH, "Content-Type": "application/sparql-update"})
+    assert r.status_code == 400, r.text
+    body = r.json()
+    assert body["type"] == "/problems/sparql-syntax" and "line 4323" in body["detail"], body
+    assert "string" in body["detail"]
+    assert await _count(client, STATE_GRAPH) == before
+
+
+async def test_data_updates_have_their_own_limit(tmp_path):
+    """Over sparql_max_chars only INSERT DATA / DELETE DATA are parsed, up to
+    sparql_data_max_chars; other updates (and queries) get 413 unparsed."""
+    app = create_app(make_settings(tmp_path, sparql_max_chars=200, sparql_data_max_chars=2000),
+                     open_kb=open_unseeded)
+    headers = {**AUTH, "Content-Type": "application/sparql-update"}
+    async for client in _client(app):
+        data = f'INSERT DATA {{ <{EX}a> <{EX}p> "{"x" * 500}" }}'
+        r = await client.post("/sparql", content=data, headers=headers)
+        assert r.status_code == 204, r.text
+        r = await client.post("/sparql", data={"update": data.replace("INSERT", "DELETE")},
+                              headers=AUTH)
+        assert r.status_code == 204, r.text
+        too_big = f'INSERT DATA {{ <{EX}a> <{EX}p> "{"x" * 2000}" }}'
+        r = await client.post("/sparql", content=too_big, headers=headers)
+        assert r.status_code == 413 and "CASSIA_SPARQL_DATA_MAX_CHARS" in r.json()["detail"]
+        mixed = data + f" ; DELETE {{ ?s ?p ?o }} WHERE {{ ?s <{EX}nothing> ?o }}"
+        r = await client.post("/sparql", content=mixed, headers=headers)
+        assert r.status_code == 413, r.text
+        assert "CASSIA_SPARQL_MAX_CHARS" in r.json()["detail"]
+        r = await client.post("/sparql", content=data, headers={
+            "Content-Type": "application/sparql-update"})
+        assert r.status_code == 401
+        r = await client.post("/sparql", content=data, params={"using-graph-uri": STATE_GRAPH},
+                              headers=headers)
+        assert r.status_code == 204, r.text
+        r = await client.get("/sparql", params={"query": f"ASK {{ <{EX}a> ?p ?o }}"})
+        assert r.json()["boolean"] is True

@@ -21,7 +21,7 @@ from server import sparql
 from server.auth import check_write_token
 from server.deps import get_kb, get_settings
 from server.errors import ApiError
-from server.knowledge import KnowledgeError, QueryTimeout, SparqlSyntaxError
+from server.knowledge import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
 from server.negotiation import choose
 from server.settings import Settings
 
@@ -47,7 +47,9 @@ _RESPONSES_DOC: dict[int | str, dict[str, Any]] = {
     401: {"description": "An update without a bearer token."},
     403: {"description": "An update with a wrong bearer token."},
     406: {"description": "No acceptable result format."},
-    413: {"description": "The query or update is longer than sparql_max_chars."},
+    413: {"description": "The query or update is longer than sparql_max_chars (an update of "
+                 "only INSERT DATA / DELETE DATA: sparql_data_max_chars), or the body is "
+                 "larger than max_body_bytes."},
     415: {"description": "Unsupported request Content-Type."},
     503: {"description": "The query ran past the time limit."},
 }
@@ -173,6 +175,8 @@ async def _apply_update(request: Request, op: sparql.Operation, kb: Any,
                         settings: Settings) -> Response:
     check_write_token(request)
     kwargs: dict[str, Any] = {"timeout_s": settings.sparql_timeout_s}
+    if len(op.text) > settings.sparql_max_chars:  # fine for INSERT DATA / DELETE DATA only
+        kwargs["slow_max_chars"] = settings.sparql_max_chars
     if op.graphs:
         if sparql.declares_dataset(op.text):
             raise ApiError(400, "The update has its own USING/USING NAMED/WITH; it cannot also "
@@ -197,10 +201,19 @@ def _knowledge_errors(op: sparql.Operation, settings: Settings) -> Iterator[None
         yield
     except QueryTimeout:
         raise _timeout(settings) from None
+    except UpdateTooLarge:
+        raise _too_large(op, settings.sparql_max_chars, "CASSIA_SPARQL_MAX_CHARS",
+                         " unless it is only INSERT DATA / DELETE DATA") from None
     except SparqlSyntaxError as exc:
         raise _syntax_error(op, exc) from None
     except KnowledgeError as exc:
         raise _knowledge_error(op, exc) from None
+
+
+def _too_large(op: sparql.Operation, limit: int, env: str, unless: str = "") -> ApiError:
+    return ApiError(413, f"The {op.kind} has {len(op.text)} characters; at most "
+                    f"{limit} are parsed{unless} ({env}).",
+                    errors=[{"loc": [op.kind], "msg": "too long"}], kind="too-large")
 
 
 async def sparql_endpoint(request: Request, kb: Any = Depends(get_kb),
@@ -211,10 +224,13 @@ async def sparql_endpoint(request: Request, kb: Any = Depends(get_kb),
     if request.method == "GET" and not request.query_params:
         return _describe_service(request)
     op = await _read_operation(request)
-    if len(op.text) > settings.sparql_max_chars:
-        raise ApiError(413, f"The {op.kind} has {len(op.text)} characters; at most "
-                       f"{settings.sparql_max_chars} are parsed (CASSIA_SPARQL_MAX_CHARS).",
-                       errors=[{"loc": [op.kind], "msg": "too long"}], kind="too-large")
+    data_max = max(settings.sparql_data_max_chars, settings.sparql_max_chars)
+    if op.kind == "update" and len(op.text) > data_max:
+        raise _too_large(op, data_max, "CASSIA_SPARQL_DATA_MAX_CHARS")
+    if op.kind == "query" and len(op.text) > settings.sparql_max_chars:
+        raise _too_large(op, settings.sparql_max_chars, "CASSIA_SPARQL_MAX_CHARS")
+    # A longer update is parsed only if it is INSERT DATA / DELETE DATA (a fast, linear
+    # parser); anything else over sparql_max_chars is refused by kb.update (UpdateTooLarge).
     if op.kind == "update":
         return await _apply_update(request, op, kb, settings)
     return await _answer_query(request, op, kb, settings)
