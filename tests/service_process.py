@@ -23,6 +23,8 @@ STARTUP_S = 120.0
 POLL_S = 0.25
 STOP_WAIT_S = 20
 LOG_TAIL = 3000
+BIND_ATTEMPTS = 3
+ADDRESS_IN_USE = "address already in use"  # uvicorn's log when it cannot bind
 
 
 def free_port() -> int:
@@ -78,7 +80,23 @@ class ServiceProcess:
     def start(self) -> ServiceProcess:
         """Start the process with inherited ``CASSIA_*`` variables removed and ``env`` applied;
         wait up to ``startup_s`` for ``/health``. Raises :class:`RuntimeError` with the log's
-        tail if the process exits first or never gets healthy (it is stopped then)."""
+        tail if the process exits first or never gets healthy (it is stopped then). A port
+        that was taken between :func:`free_port` and the service binding it (another
+        process's outgoing connection got it as its local port) is no failure of the service:
+        it is started again on another port, up to :data:`BIND_ATTEMPTS` times."""
+        for attempt in range(1, BIND_ATTEMPTS + 1):
+            logged = self.log_path.stat().st_size if self.log_path.exists() else 0
+            try:
+                return self._start_once()
+            except RuntimeError:
+                with open(self.log_path, "rb") as log:
+                    log.seek(logged)
+                    lost_port = ADDRESS_IN_USE in log.read().decode(errors="replace")
+                if not lost_port or attempt == BIND_ATTEMPTS:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _start_once(self) -> ServiceProcess:
         port = free_port()
         self.url = f"http://127.0.0.1:{port}"
         env = {k: v for k, v in os.environ.items() if not k.startswith("CASSIA_")}

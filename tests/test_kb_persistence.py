@@ -10,6 +10,7 @@ import time
 from ontology import INFERRED_GRAPH, INSTANCES_GRAPH, KnowledgeBase, crud
 
 N = 150000  # triples in the big write: ~3 s, so a kill after 0.5 s lands inside it
+WAIT_S = 120  # bound of every wait for another thread or process: generous, never a speed test
 
 CHILD = textwrap.dedent("""
     import sys
@@ -45,7 +46,7 @@ def test_new_process_sees_committed_write(tmp_path):
     kb.update("PREFIX : <http://cassia.dev/ont#> INSERT DATA { :x :mass 2.5 }")
     kb.close()
     proc = _child(path, 10)
-    out, _ = proc.communicate(timeout=60)
+    out, _ = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == 0 and "done" in out
     assert _masses(path) == 11
 
@@ -92,8 +93,8 @@ READER = textwrap.dedent("""
     q = "PREFIX : <http://cassia.dev/ont#> SELECT ?s WHERE { ?s :mass ?m }"
     print("ready", flush=True)
     seen = set()
-    deadline = time.monotonic() + float(sys.argv[2])
-    while time.monotonic() < deadline:
+    deadline, last = time.monotonic() + float(sys.argv[2]), int(sys.argv[3])
+    while time.monotonic() < deadline and last not in seen:  # until the write has landed
         seen.add(len(kb.query(q)))
     print(" ".join(str(n) for n in sorted(seen)), flush=True)
     kb.close()
@@ -104,22 +105,23 @@ def test_reader_in_another_process_never_sees_half_a_write(tmp_path):
     path = tmp_path / "kb.sqlite"
     kb = KnowledgeBase.open(path, seed=False)
     kb.update("PREFIX : <http://cassia.dev/ont#> INSERT DATA { :x :mass 2.5 }")
-    reader = subprocess.Popen([sys.executable, "-c", READER, str(path), "4"],
+    n = 20000
+    # It reads until it sees the whole write (however long that takes), at most WAIT_S.
+    reader = subprocess.Popen([sys.executable, "-c", READER, str(path), str(WAIT_S), str(n + 1)],
                               stdout=subprocess.PIPE, text=True)
     try:
         assert reader.stdout.readline().strip() == "ready"
         from rdflib import Literal, URIRef
-        n = 20000
         kb.add_triples([(URIRef(f"http://cassia.dev/data#w{i}"),
                          URIRef("http://cassia.dev/ont#mass"), Literal(float(i)))
                         for i in range(n)])
-        out, _ = reader.communicate(timeout=60)
+        out, _ = reader.communicate(timeout=2 * WAIT_S)
     finally:
         kb.close()
         if reader.poll() is None:
             reader.kill()
     seen = {int(x) for x in out.split()}
-    assert seen and seen <= {1, n + 1}, seen
+    assert n + 1 in seen and seen <= {1, n + 1}, seen
 
 
 def test_an_open_store_does_not_keep_another_process_from_writing(tmp_path):
@@ -131,7 +133,7 @@ def test_an_open_store_does_not_keep_another_process_from_writing(tmp_path):
     kb = KnowledgeBase.open(path, seed=False)  # open and idle
     try:
         proc = _child(path, 10)
-        out, _ = proc.communicate(timeout=60)
+        out, _ = proc.communicate(timeout=WAIT_S)
         assert proc.returncode == 0 and "done" in out
         assert _masses(path) == 10
     finally:
@@ -195,10 +197,10 @@ def test_concurrent_updates_of_one_record_keep_both_changes(tmp_path, monkeypatc
         mass = threading.Thread(target=crud.update, args=(kb, "object", "tin", {"mass": 2.0}),
                                 name="mass")
         mass.start()
-        assert in_build.wait(timeout=30)
+        assert in_build.wait(timeout=WAIT_S)
         crud.update(kb, "object", "tin", {"label": "new"})
         label_done.set()
-        mass.join(timeout=30)
+        mass.join(timeout=WAIT_S)
         got = crud.get(kb, "object", "tin")
         assert (got["mass"], got["label"]) == (2.0, "new")
     finally:

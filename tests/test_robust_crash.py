@@ -22,9 +22,13 @@ from test_robust_support import (AUTH, TOKEN, Service,  # noqa: F401
 SERVICE = "unpack_groceries_service"
 OBJECT_FIELDS = {"type": "Item", "label": "crash test tin", "mass": 0.4, "width": 0.07,
                  "depth": 0.07, "height": 0.11}
+# Generous bounds, never a measure of speed: with 14 busy processes on 2 cores the simulated
+# kitchen took 50 s to finish its first task (5-13 s with 2), close to the 60 s this used to wait.
+WAIT_S = 300.0
+HTTP_S = 60.0
 
 
-def poll(fn, limit_s: float = 60.0, every_s: float = 0.05):
+def poll(fn, limit_s: float = WAIT_S, every_s: float = 0.05):
     deadline = time.monotonic() + limit_s
     while time.monotonic() < deadline:
         value = fn()
@@ -47,15 +51,15 @@ def test_execution_survives_kill_9_as_interrupted(tmp_path, robust_seeded_kb):  
     # ~3 simulated minutes at 15x: the kitchen schedule runs ~12 s, time to kill it mid-run.
     svc = Service(data, tmp_path / "service.log", CASSIA_EXECUTION_TIME_SCALE="15").start()
     try:
-        before = httpx.get(f"{svc.url}/state").json()["objects"]
+        before = httpx.get(f"{svc.url}/state", timeout=HTTP_S).json()["objects"]
         r = httpx.post(f"{svc.url}/services/{SERVICE}/requests", json={"method": "auction"},
-                       headers=AUTH, timeout=60)
+                       headers=AUTH, timeout=HTTP_S)
         assert r.status_code == 201, r.text
         request = r.json()
         ident = request["execution"]
         # Kill it once a task has finished and before the whole schedule has.
         def one_task_done():
-            view = httpx.get(f"{svc.url}/executions/{ident}").json()
+            view = httpx.get(f"{svc.url}/executions/{ident}", timeout=HTTP_S).json()
             done = any(t["state"] == "succeeded" for t in view["tasks"].values())
             return view if done else None
 
@@ -67,18 +71,20 @@ def test_execution_survives_kill_9_as_interrupted(tmp_path, robust_seeded_kb):  
     assert integrity(data / KB_FILE) == "ok"
     svc.start()
     try:
-        record = httpx.get(f"{svc.url}/executions/{ident}").json()
+        record = httpx.get(f"{svc.url}/executions/{ident}", timeout=HTTP_S).json()
         assert record["status"] == "interrupted"
         assert record["schedule"] == request["schedule"]
         states = {t: p["state"] for t, p in record["tasks"].items()}
         finished = {t for t, s in states.items() if s == "succeeded"}
         assert finished and finished != set(states)  # killed mid-run
         assert set(states.values()) <= {"succeeded", "interrupted", "cancelled"}
-        assert [e["id"] for e in httpx.get(f"{svc.url}/executions").json()] == [ident]
-        assert httpx.get(f"{svc.url}/requests/{request['id']}").json()["execution"] == ident
+        listed = httpx.get(f"{svc.url}/executions", timeout=HTTP_S).json()
+        assert [e["id"] for e in listed] == [ident]
+        saved = httpx.get(f"{svc.url}/requests/{request['id']}", timeout=HTTP_S).json()
+        assert saved["execution"] == ident
 
         # Its event stream is the saved one, ended by the interruption.
-        text = httpx.get(f"{svc.url}/executions/{ident}/events", timeout=30).text
+        text = httpx.get(f"{svc.url}/executions/{ident}/events", timeout=HTTP_S).text
         kinds = [line[7:].strip() for line in text.splitlines() if line.startswith("event:")]
         assert kinds[0] == "execution_started" and kinds[-1] == "execution_finished"
         assert kinds.count("task_finished") >= len(finished)
@@ -87,7 +93,7 @@ def test_execution_survives_kill_9_as_interrupted(tmp_path, robust_seeded_kb):  
 
         # A finished task's object is at its new place; any other object at its old or new.
         tasks = {t["id"]: t for t in request["problem"]["tasks"]}
-        now = httpx.get(f"{svc.url}/state").json()["objects"]
+        now = httpx.get(f"{svc.url}/state", timeout=HTTP_S).json()["objects"]
         moved_by = {}
         for task in sorted(finished, key=lambda t: record["tasks"][t]["planned_finish"]):
             if tasks[task].get("object"):
@@ -100,7 +106,7 @@ def test_execution_survives_kill_9_as_interrupted(tmp_path, robust_seeded_kb):  
                 assert now[obj]["surface"] in (before[obj]["surface"], task["surface"]), obj
 
         # A cancel of the interrupted execution is refused: it has ended.
-        r = httpx.post(f"{svc.url}/executions/{ident}/cancel", headers=AUTH)
+        r = httpx.post(f"{svc.url}/executions/{ident}/cancel", headers=AUTH, timeout=HTTP_S)
         assert r.status_code == 409 and r.json()["errors"][0]["loc"] == ["path", "id"]
     finally:
         svc.stop()
@@ -110,7 +116,7 @@ WRITER = """
 import sys, httpx
 url, token, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 fields = {fields!r}
-with httpx.Client(headers={{"Authorization": f"Bearer {{token}}"}}, timeout=10) as c:
+with httpx.Client(headers={{"Authorization": f"Bearer {{token}}"}}, timeout=60) as c:
     for i in range(n):
         try:
             r = c.post(f"{{url}}/objects", json={{"id": f"crash_obj_{{i}}", **fields}})
@@ -140,7 +146,7 @@ def test_objects_written_during_kill_9_exist_whole_or_not_at_all(tmp_path,
     assert integrity(data / KB_FILE) == "ok"
     svc.start()
     try:
-        ours = [o for o in httpx.get(f"{svc.url}/objects").json()
+        ours = [o for o in httpx.get(f"{svc.url}/objects", timeout=HTTP_S).json()
                 if o["id"].startswith("crash_obj_")]
         assert len(ours) >= 5
         for obj in ours:  # whole: every field as written
@@ -150,8 +156,9 @@ def test_objects_written_during_kill_9_exist_whole_or_not_at_all(tmp_path,
         numbers = sorted(int(o["id"].rsplit("_", 1)[1]) for o in ours)
         assert numbers == list(range(len(numbers)))
         nxt = f"crash_obj_{len(numbers)}"
-        assert httpx.get(f"{svc.url}/objects/{nxt}").status_code == 404
-        r = httpx.post(f"{svc.url}/objects", json={"id": nxt, **OBJECT_FIELDS}, headers=AUTH)
+        assert httpx.get(f"{svc.url}/objects/{nxt}", timeout=HTTP_S).status_code == 404
+        r = httpx.post(f"{svc.url}/objects", json={"id": nxt, **OBJECT_FIELDS}, headers=AUTH,
+                       timeout=HTTP_S)
         assert r.status_code == 201, r.text
     finally:
         svc.stop()
@@ -162,16 +169,18 @@ def test_a_second_service_on_the_same_data_dir_is_refused(tmp_path,
     # A second service used to start: it restored the first one's running execution as
     # "interrupted" into the shared records, and the two listed different executions.
     data = seeded_data_dir(tmp_path, robust_seeded_kb)
-    first = Service(data, tmp_path / "first.log", CASSIA_EXECUTION_TIME_SCALE="5").start()
+    # Real time: still running however long the second start takes on a loaded machine.
+    first = Service(data, tmp_path / "first.log", CASSIA_EXECUTION_TIME_SCALE="1").start()
     second = Service(data, tmp_path / "second.log")
     try:
         r = httpx.post(f"{first.url}/services/{SERVICE}/requests", json={}, headers=AUTH,
-                       timeout=60)
+                       timeout=HTTP_S)
         assert r.status_code == 201, r.text
         ident = r.json()["execution"]
         with pytest.raises(RuntimeError, match="already using the data directory"):
             second.start()
-        assert httpx.get(f"{first.url}/executions/{ident}").json()["status"] == "running"
+        view = httpx.get(f"{first.url}/executions/{ident}", timeout=HTTP_S).json()
+        assert view["status"] == "running"
         db = sqlite3.connect(data / "records.sqlite3")
         try:
             (doc,) = db.execute("SELECT doc FROM records WHERE kind = 'execution'").fetchone()
@@ -183,7 +192,8 @@ def test_a_second_service_on_the_same_data_dir_is_refused(tmp_path,
         second.stop()  # in case it started after all
     second.start()  # kill -9 released the data directory: no manual repair
     try:
-        assert httpx.get(f"{second.url}/executions/{ident}").json()["status"] == "interrupted"
+        view = httpx.get(f"{second.url}/executions/{ident}", timeout=HTTP_S).json()
+        assert view["status"] == "interrupted"
     finally:
         second.stop()
 
@@ -223,21 +233,22 @@ def test_a_finished_task_is_kept_whole_or_not_at_all(tmp_path, robust_seeded_kb)
     svc.start()
     try:
         r = httpx.post(f"{svc.url}/services/{SERVICE}/requests", json={}, headers=AUTH,
-                       timeout=60)
+                       timeout=HTTP_S)
         assert r.status_code == 201, r.text
         ident = r.json()["execution"]
-        poll(lambda: "PAUSED" in svc.log(), limit_s=60)
+        poll(lambda: "PAUSED" in svc.log())
     finally:
         svc.kill()
     svc.command = Service(data, tmp_path / "service.log").command  # the plain app again
     svc.start()
     try:
-        record = httpx.get(f"{svc.url}/executions/{ident}").json()
+        record = httpx.get(f"{svc.url}/executions/{ident}", timeout=HTTP_S).json()
         assert record["status"] == "interrupted"
         query = ("PREFIX c: <http://cassia.dev/ont#> SELECT ?t WHERE "
                  "{ ?a a c:ExecutedAction ; c:executesTask ?t }")
         rows = httpx.get(f"{svc.url}/sparql", params={"query": query},
-                         headers={"Accept": "application/sparql-results+json"}).json()
+                         headers={"Accept": "application/sparql-results+json"},
+                         timeout=HTTP_S).json()
         done = {b["t"]["value"].rsplit("task_", 1)[1] for b in rows["results"]["bindings"]}
         shown = {t for t, p in record["tasks"].items() if p["state"] == "succeeded"}
         assert len(shown) == 1 and done == shown  # the knowledge base and the record agree
