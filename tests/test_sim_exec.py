@@ -1,4 +1,6 @@
 """Executing schedules in the kitchen: real pick-and-place, whole scenarios, handover hook."""
+import math
+
 import numpy as np
 import pybullet as p
 import pytest
@@ -31,22 +33,33 @@ def sim1(kitchen):
     return problem, schedule, result, events
 
 
-def test_pick_and_place_ends_on_the_shelf(kitchen):
+def test_pick_and_place_ends_on_the_shelf_standing_and_carries_the_item_upright(kitchen):
+    # Top-down off the table, horizontal into the cupboard: the hand turns 90 degrees on the
+    # way. A rigid grasp carried the sugar upside down (180 degrees) and left it lying.
     kitchen.reset()
     start = motion.slot_xyz(kitchen, "sugar", "table_left")
     p.resetBasePositionAndOrientation(kitchen.objects["sugar"], start.tolist(), (0, 0, 0, 1),
                                       physicsClientId=kitchen.cid)
     place = motion.slot_xyz(kitchen, "sugar", "left_cupboard_lower")
+    held_tilts, hand_tilts = [], []
     for _ in manipulation.pick_and_place(kitchen, "M0", "sugar", place, 0.0, []):
         kitchen.step()
+        if "sugar" in kitchen.held and kitchen.object_pose("sugar")[0][2] > start[2] + 0.05:
+            held_tilts.append(kitchen.tilt_of("sugar"))
+            hand_z = kitchen.tool_pose("M0")[:3, 2]
+            hand_tilts.append(math.degrees(math.acos(np.clip(-hand_z[2], -1, 1))))
     for _ in range(30):
         kitchen.step()
     shelf = kitchen.surface_body["left_cupboard_lower"]
     contacts = p.getContactPoints(kitchen.objects["sugar"], shelf, physicsClientId=kitchen.cid)
     assert contacts, "the sugar does not touch the lower shelf"
     assert kitchen.surface_of("sugar") == "left_cupboard_lower"
+    assert held_tilts, "the sugar was never lifted"
+    assert max(hand_tilts) > 80  # the hand did turn from pointing down to horizontal
+    assert max(held_tilts) < 15
+    assert kitchen.tilt_of("sugar") < 3
     pos, _ = kitchen.object_pose("sugar")
-    assert np.linalg.norm(pos[:2] - place[:2]) < 0.03
+    assert np.linalg.norm(pos[:2] - place[:2]) < 0.012  # put down where it was aimed
     kitchen.reset()
 
 

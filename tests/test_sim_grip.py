@@ -1,5 +1,5 @@
-"""The grip: a carried item stays upright, a released one falls, a task whose item ends lying
-is not done."""
+"""The grip: a released item falls, a task whose item ends lying is not done (the level carry
+itself: tests/test_sim_exec.py)."""
 import math
 
 import numpy as np
@@ -8,7 +8,7 @@ import pytest
 
 import planner
 from planner.scenario import scenario_dict
-from simulator import grip, manipulation, motion
+from simulator import grip, motion
 from simulator.executor import UPRIGHT_TOLERANCE, run
 from simulator.world import Kitchen
 
@@ -18,33 +18,6 @@ def kitchen():
     k = Kitchen("kitchen-sim1")
     yield k
     k.close()
-
-
-def test_a_shelf_bound_carry_keeps_the_item_upright_and_puts_it_down_standing(kitchen):
-    # Top-down off the table, horizontal into the cupboard: the hand turns 90 degrees on the
-    # way. A rigid grasp carried the sugar upside down (180 degrees) and left it lying.
-    kitchen.reset()
-    start = motion.slot_xyz(kitchen, "sugar", "table_left")
-    p.resetBasePositionAndOrientation(kitchen.objects["sugar"], start.tolist(), (0, 0, 0, 1),
-                                      physicsClientId=kitchen.cid)
-    place = motion.slot_xyz(kitchen, "sugar", "left_cupboard_lower")
-    held_tilts, hand_tilts = [], []
-    for _ in manipulation.pick_and_place(kitchen, "M0", "sugar", place, 0.0, []):
-        kitchen.step()
-        if "sugar" in kitchen.held and kitchen.object_pose("sugar")[0][2] > start[2] + 0.05:
-            held_tilts.append(kitchen.tilt_of("sugar"))
-            hand_z = kitchen.tool_pose("M0")[:3, 2]
-            hand_tilts.append(math.degrees(math.acos(np.clip(-hand_z[2], -1, 1))))
-    for _ in range(30):
-        kitchen.step()
-    assert held_tilts, "the sugar was never lifted"
-    assert max(hand_tilts) > 80  # the hand did turn from pointing down to horizontal
-    assert max(held_tilts) < 15
-    assert kitchen.surface_of("sugar") == "left_cupboard_lower"
-    assert kitchen.tilt_of("sugar") < 3
-    pos, _ = kitchen.object_pose("sugar")
-    assert np.linalg.norm(pos[:2] - place[:2]) < 0.012  # put down where it was aimed
-    kitchen.reset()
 
 
 def test_a_released_item_falls_even_if_it_fell_asleep_in_the_hand(kitchen):
