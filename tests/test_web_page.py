@@ -321,12 +321,17 @@ def slow_service(tmp_path_factory):
 RUNNING_2 = "document.querySelector('#request-status').textContent.includes('running: 2/14')"
 
 
+def request_until_two_tasks_ran(page, service) -> None:
+    """Give the token, request the service, wait until its execution has finished 2 tasks."""
+    page.fill("#token", service.token)
+    page.click("#token-form button")
+    page.click(f"[data-service={SERVICE}] button.request")
+    page.wait_for_function(RUNNING_2)
+
+
 def test_reload_and_second_tab_follow_the_running_execution(browser, slow_service):
     with open_page(browser, slow_service.url) as page:
-        page.fill("#token", slow_service.token)
-        page.click("#token-form button")
-        page.click(f"[data-service={SERVICE}] button.request")
-        page.wait_for_function(RUNNING_2)
+        request_until_two_tasks_ran(page, slow_service)
         execution = page.inner_text("#request-status").split()[1]
         page.reload()
         page.wait_for_selector("body[data-ready=yes]")
@@ -344,10 +349,7 @@ def test_reload_and_second_tab_follow_the_running_execution(browser, slow_servic
 
 def test_service_gone_mid_execution_is_reported(browser, slow_service):
     with open_page(browser, slow_service.url) as page:
-        page.fill("#token", slow_service.token)
-        page.click("#token-form button")
-        page.click(f"[data-service={SERVICE}] button.request")
-        page.wait_for_function(RUNNING_2)
+        request_until_two_tasks_ran(page, slow_service)
         slow_service.kill()
         page.wait_for_function("document.querySelector('#request-status').textContent"
                                ".includes('connection to the service lost')", timeout=30_000)
