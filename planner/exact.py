@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from planner.model import Problem
+from planner.model import Problem, longest_distance, time_horizon
 from planner.timing import TravelTable, earliest_times
 
 SCALE = 1000  # ms
@@ -43,14 +43,10 @@ def check_size(problem: Problem) -> None:
     if pairs > MAX_ORDER_PAIRS:
         raise RuntimeError(f"method 'exact': the model would need {pairs} travel ordering pairs "
                            f"(limit {MAX_ORDER_PAIRS}); use 'auction+improve' for this size")
-    # No plan's makespan exceeds the latest release plus, per task, its longest duration and
-    # the longest travel hop (times add up along a chain of distinct tasks).
-    coords = list(problem.locations.values())
-    span = [max((c[j] for c in coords if len(c) > j), default=0.0)
-            - min((c[j] for c in coords if len(c) > j), default=0.0) for j in range(3)]
-    hop = max([0.0] + [math.hypot(*span) / r.speed for r in problem.robots if r.mobile])
-    horizon = max([0.0] + [t.release for t in problem.tasks]) + hop + sum(
-        max(d.values()) + hop for d in problem.durations)
+    longest = longest_distance(problem.locations)
+    hop = max([0.0] + [longest / r.speed for r in problem.robots if r.mobile])
+    horizon = time_horizon(max([0.0] + [t.release for t in problem.tasks]), hop,
+                           [max(d.values()) for d in problem.durations])
     if horizon * SCALE > MAX_HORIZON_MS:
         raise RuntimeError(f"method 'exact': times up to {horizon:.3g} s do not fit CP-SAT's "
                            f"integer milliseconds (limit {MAX_HORIZON_MS / SCALE:.3g} s); use "

@@ -107,15 +107,29 @@ def level_held(kitchen: Any, dt: float) -> None:
             p.resetBaseVelocity(body, lin, ang, physicsClientId=kitchen.cid)
 
 
+def _up_axis(orn) -> np.ndarray:
+    return np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+
+
+def _angle_from_vertical(z: np.ndarray) -> float:
+    return math.acos(float(np.clip(z[2], -1.0, 1.0)))
+
+
+def tilt(orn) -> float:
+    """Radians between the vertical axis of a body at orientation ``orn`` (quaternion) and the
+    world's: 0 standing upright."""
+    return _angle_from_vertical(_up_axis(orn))
+
+
 def _toward_upright(orn, max_turn: float):
     """``orn`` (quaternion) turned about a horizontal axis towards upright by at most
     ``max_turn`` rad (its heading kept), or None if it already is upright."""
-    z = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
-    tilt = math.acos(float(np.clip(z[2], -1.0, 1.0)))
-    if tilt < 1e-4:
+    z = _up_axis(orn)
+    angle = _angle_from_vertical(z)
+    if angle < 1e-4:
         return None
     axis = np.array([z[1], -z[0], 0.0])  # z x world z: turning about it raises z
     norm = float(np.linalg.norm(axis))
     axis = np.array([1.0, 0.0, 0.0]) if norm < 1e-9 else axis / norm
-    turn = p.getQuaternionFromAxisAngle(axis.tolist(), min(tilt, max_turn))
+    turn = p.getQuaternionFromAxisAngle(axis.tolist(), min(angle, max_turn))
     return p.multiplyTransforms((0, 0, 0), turn, (0, 0, 0), orn)[1]

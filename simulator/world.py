@@ -408,9 +408,7 @@ class Kitchen:
 
     def tilt_of(self, name: str) -> float:
         """Degrees between the object's vertical axis and the world's (0: standing upright)."""
-        _, orn = self.object_pose(name)
-        z = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
-        return math.degrees(math.acos(float(np.clip(z[2], -1.0, 1.0))))
+        return math.degrees(grip.tilt(self.object_pose(name)[1]))
 
     def surface_of(self, name: str) -> str | None:
         """The support surface the object rests on, from contact points (or None).
