@@ -160,6 +160,26 @@ class ExecutionRunner:
         self.executions: dict[str, Execution] = {}
         self._stack: AsyncExitStack | None = None
         self._tg: anyio.abc.TaskGroup | None = None
+        # Held from reading commitments() to begin(): two requests arriving together must
+        # not both plan with the same free robot.
+        self.admission = anyio.Lock()
+
+    def commitments(self) -> tuple[dict[str, str], dict[str, str]]:
+        """What running executions still need: ``(robots, objects)``, each robot or object
+        with a task pending or running mapped to the execution that has it. A robot whose
+        tasks there are all done is free again while its execution goes on."""
+        robots: dict[str, str] = {}
+        objects: dict[str, str] = {}
+        for ex in self.executions.values():
+            if ex.status in TERMINAL:
+                continue
+            moves = {t["id"]: t.get("object") for t in ex.problem.get("tasks", [])}
+            for task, progress in ex.tasks.items():
+                if progress["state"] in ("pending", "running"):
+                    robots.setdefault(progress["robot"], ex.id)
+                    if moves.get(task):
+                        objects.setdefault(moves[task], ex.id)
+        return robots, objects
 
     async def start(self) -> None:
         if self.store is not None:

@@ -13,6 +13,7 @@ per record; no reasoning.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from ontology import crud, queries
@@ -24,12 +25,13 @@ _TASK_KEYS = ("id", "capability", "duration", "location", "predecessors", "type"
               "object", "surface")
 
 
-def problem_for_recipe(kb: Any, recipe_id: str, *, environment: str | None = None
-                       ) -> tuple[dict, dict[str, str]]:
+def problem_for_recipe(kb: Any, recipe_id: str, *, environment: str | None = None,
+                       busy: Mapping[str, str] | None = None) -> tuple[dict, dict[str, str]]:
     """``(problem, excluded)``: the planner problem JSON for recipe ``recipe_id`` under the
     current state, and why each actor able to help was left out (unavailable, not in the
-    environment, no known location). Raises ``KnowledgeError`` for an unknown recipe or
-    environment."""
+    environment, no known location, or ``busy``: robot -> the execution that still needs
+    it). Raises ``KnowledgeError`` for an unknown recipe or environment."""
+    busy = busy or {}
     recipe = crud.get(kb, "recipe", recipe_id)
     tasks = [{k: t[k] for k in _TASK_KEYS if t.get(k) is not None} for t in recipe["tasks"]]
     needed = {t["capability"] for t in tasks}
@@ -44,6 +46,8 @@ def problem_for_recipe(kb: Any, recipe_id: str, *, environment: str | None = Non
             continue  # cannot help with this recipe at all
         if available.get(actor["id"], True) is False:
             excluded[actor["id"]] = "unavailable"
+        elif actor["id"] in busy:
+            excluded[actor["id"]] = f"busy in execution {busy[actor['id']]}"
         elif members is not None and actor["id"] not in members:
             excluded[actor["id"]] = f"not a member of {environment}"
         elif actor.get("location") not in places:

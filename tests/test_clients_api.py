@@ -146,6 +146,12 @@ def test_service_request_plans_every_recipe_task(client):
     with pytest.raises(CassiaError) as err:
         client.request_service("no_such_service")
     assert err.value.status == 404
+    # A second request while the first still moves the groceries: refused, saying why.
+    with pytest.raises(CassiaError) as err:
+        client.request_service(SERVICE)
+    assert err.value.status == 409 and "still to be moved" in err.value.errors[0]["msg"]
+    client.cancel_execution(request.execution)
+    list(client.execution_events(request.execution))  # the stream ends with the execution
 
 
 def test_execution_events_and_cancel(client):

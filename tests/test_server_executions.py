@@ -128,13 +128,44 @@ async def test_cancel_stops_cleanly(seeded_settings):
         assert events[-1]["type"] == "execution_finished" and events[-1]["status"] == "cancelled"
 
 
-async def test_executions_overlap(seeded_settings):
-    # 10x: each execution lasts ~18 s, far longer than planning a second request takes.
-    async for client in _client(app_at(seeded_settings, 10)):
-        first, second = await request(client), await request(client)
+async def service_of(client, name: str, task_ids: set[str]) -> str:
+    """A service whose one recipe is the groceries recipe's tasks ``task_ids``."""
+    tasks = [t for t in (await client.get("/recipes/unpack_groceries")).json()["tasks"]
+             if t["id"] in task_ids]
+    r = await client.post("/sparql", headers=AUTH, data={"update": f"""
+        PREFIX cassia: <http://cassia.dev/ont#>
+        INSERT DATA {{ GRAPH <http://cassia.dev/graph/instances> {{
+            <http://cassia.dev/data#{name}> a cassia:Service }} }}"""})
+    assert r.status_code == 204, r.text
+    r = await client.post("/recipes", headers=AUTH, json={
+        "id": f"{name}_recipe", "label": name, "realizes": name, "tasks": tasks})
+    assert r.status_code == 201, r.text
+    return name
+
+
+def still_needed(view: dict) -> set[str]:
+    return {t["robot"] for t in view["tasks"].values() if t["state"] in ("pending", "running")}
+
+
+async def test_executions_overlap_without_sharing_robots_or_objects(seeded_settings):
+    # real time: the first execution (sugar: ~60 s) runs for the whole test
+    async for client in _client(app_at(seeded_settings, 1)):
+        sugar = await service_of(client, "store_sugar", {"0", "1"})
+        tomato = await service_of(client, "store_tomato", {"4", "5", "6"})
+        first = (await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)).json()
+        busy = still_needed((await client.get(f"/executions/{first['execution']}")).json())
+        assert busy  # nothing has finished yet
+        r = await client.post(f"/services/{tomato}/requests", json={}, headers=AUTH)
+        assert r.status_code == 201, r.text
+        second = r.json()
         assert first["execution"] != second["execution"]
-        both = [(await client.get(f"/executions/{r['execution']}")).json()["status"]
-                for r in (first, second)]
+        # The second is planned around the first: its robots are not the ones still needed.
+        assert second["excluded"] == {b: f"busy in execution {first['execution']}"
+                                      for b in busy}
+        assert not {x["id"] for x in second["problem"]["robots"]} & busy
+        assert not {a["robot"] for a in second["schedule"]["assignments"]} & busy
+        both = [(await client.get(f"/executions/{x['execution']}")).json()["status"]
+                for x in (first, second)]
         assert both == ["running", "running"]
         listed = {e["id"] for e in (await client.get("/executions")).json()}
         assert {first["execution"], second["execution"]} <= listed
@@ -144,6 +175,56 @@ async def test_executions_overlap(seeded_settings):
         await wait_for(client, first["execution"], lambda v: v["status"] == "cancelled")
         view = (await client.get(f"/executions/{second['execution']}")).json()
         assert view["status"] == "running"
+
+
+async def test_a_request_for_objects_still_being_moved_is_refused_until_they_are_free(
+        seeded_settings):
+    async for client in _client(app_at(seeded_settings, 1)):
+        first = await request(client)
+        r = await client.post(f"/services/{SERVICE}/requests", json={}, headers=AUTH)
+        assert r.status_code == 409 and r.json()["type"] == "/problems/busy"
+        body = r.json()
+        for obj in ("sugar", "coffee", "tomato", "pasta", "milk", "juice"):
+            assert obj in body["detail"]
+            assert {"loc": ["path", "id"],
+                    "msg": f"{obj} is still to be moved by execution {first['execution']}"
+                    } in body["errors"]
+        assert len((await client.get("/executions")).json()) == 1  # nothing half-started
+        await client.post(f"/executions/{first['execution']}/cancel", headers=AUTH)
+        await wait_for(client, first["execution"], lambda v: v["status"] == "cancelled")
+        assert (await client.post(f"/services/{SERVICE}/requests", json={},
+                                  headers=AUTH)).status_code == 201
+
+
+async def test_a_task_only_busy_robots_can_do_is_refused_with_who_is_busy(seeded_settings):
+    async for client in _client(app_at(seeded_settings, 1)):
+        # Only M0 reaches the left cupboard: sugar and coffee both need it.
+        sugar = await service_of(client, "store_sugar", {"0", "1"})
+        coffee = await service_of(client, "store_coffee", {"2", "3"})
+        first = (await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)).json()
+        r = await client.post(f"/services/{coffee}/requests", json={}, headers=AUTH)
+        assert r.status_code == 409 and r.json()["type"] == "/problems/busy", r.text
+        assert {"loc": ["path", "id"], "msg": f"M0 is busy in execution {first['execution']}"
+                } in r.json()["errors"]
+
+
+async def test_requests_arriving_together_do_not_share_robots(seeded_settings):
+    async for client in _client(app_at(seeded_settings, 1)):
+        names = [await service_of(client, "store_sugar", {"0", "1"}),
+                 await service_of(client, "store_tomato", {"4", "5", "6"})]
+        answers: dict[str, object] = {}
+
+        async def post(name: str) -> None:
+            answers[name] = await client.post(f"/services/{name}/requests", json={},
+                                              headers=AUTH)
+
+        async with anyio.create_task_group() as tg:
+            for name in names:
+                tg.start_soon(post, name)
+        started = [r.json() for r in answers.values() if r.status_code == 201]
+        assert started and all(r.status_code in (201, 409) for r in answers.values())
+        used = [{a["robot"] for a in x["schedule"]["assignments"]} for x in started]
+        assert sum(map(len, used)) == len(set().union(*used))  # no robot in two executions
 
 
 async def test_unknown_execution_is_404(seeded_settings):

@@ -4,6 +4,7 @@ service builds must plan exactly like the planner's own kitchen-sim1 (all robots
 taken offline, kitchen-sim2."""
 from __future__ import annotations
 
+import anyio
 import pytest
 
 import planner
@@ -31,6 +32,15 @@ async def offline(client, actor):
     r = await client.post("/state/events", headers=AUTH,
                           json={"entity": actor, "kind": "availability", "value": False})
     assert r.status_code == 201, r.text
+
+
+async def stop(client, record: dict) -> None:
+    """Cancel the request's execution and wait until it has stopped."""
+    ex = record["execution"]
+    assert (await client.post(f"/executions/{ex}/cancel", headers=AUTH)).status_code == 202
+    with anyio.fail_after(30):
+        while (await client.get(f"/executions/{ex}")).json()["status"] != "cancelled":
+            await anyio.sleep(0.02)
 
 
 async def test_request_plans_like_the_paper_sim1(kitchen):
@@ -101,8 +111,11 @@ async def test_payload_and_gripper_keep_robots_off_objects_they_cannot_hold(kitc
     objects = {o["id"]: o for o in (await kitchen.get("/objects")).json()}
     actors = {a["id"]: a for a in (await kitchen.get("/actors")).json()}
     for method in ("auction", "greedy"):
-        record = (await kitchen.post(f"/services/{SERVICE}/requests", json={"method": method},
-                                     headers=AUTH)).json()
+        r = await kitchen.post(f"/services/{SERVICE}/requests", json={"method": method},
+                               headers=AUTH)
+        assert r.status_code == 201, r.text
+        record = r.json()
+        await stop(kitchen, record)  # the next request moves the same groceries
         tasks = {t["id"]: t for t in record["problem"]["tasks"]}
         held = [t for t in tasks.values() if t.get("object") in ("tomato", "pasta")
                 and t["location"] == "table_center"]

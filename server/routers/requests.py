@@ -2,7 +2,10 @@
 build the planning problem from the knowledge base (:mod:`server.planning`) and run the
 auction; ``GET /requests/{id}`` shows a request again. Requests are kept in
 ``app.state.requests`` and saved in the data directory (:mod:`server.records`), so they
-outlive a restart; several may overlap.
+outlive a restart. Several may overlap: a request is planned without the robots that running
+executions still need (``excluded``: "busy in execution X"), and refused (409, ``busy``) when
+its recipe moves an object that one of them has still to move, or when nothing is left to do
+a task but busy robots.
 
 A request starts its execution at once (:mod:`server.executions`); the request names it.
 """
@@ -46,9 +49,21 @@ def _choose_recipe(kb: Any, service: str, environment: str | None) -> str:
                    kind="not-offered")
 
 
+def _refuse_objects_in_use(kb: Any, recipe: str, busy_objects: dict[str, str]) -> None:
+    """ApiError 409 when the recipe moves an object a running execution has still to move."""
+    tasks = crud.get(kb, "recipe", recipe)["tasks"]
+    clash = sorted({t["object"] for t in tasks if t.get("object") in busy_objects})
+    if clash:
+        raise ApiError(409, f"Recipe {recipe!r} moves {', '.join(clash)}, which a running "
+                       f"execution has still to move; wait for it or cancel it.", kind="busy",
+                       errors=[{"loc": ["path", "id"],
+                                "msg": f"{o} is still to be moved by execution {busy_objects[o]}"}
+                               for o in clash])
+
+
 async def start_request(app: Any, kb: Any, service: str, options: ServiceRequestCreate) -> dict:
     """Plan ``service`` under the current state and start its execution; the request record.
-    Raises :class:`ApiError` (404 unknown service, 409 not offered, 422 bad option)."""
+    Raises :class:`ApiError` (404 unknown service, 409 not offered or busy, 422 bad option)."""
     method = options.method or planner.DEFAULT_METHOD
     bid_rule = options.bid_rule or planner.DEFAULT_BID_RULE
     for name, value, allowed in (("method", method, planner.METHODS),
@@ -58,24 +73,41 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
                            errors=[{"loc": ["body", name],
                                     "msg": f"must be one of {', '.join(allowed)}"}])
 
-    def work() -> dict:
+    runner = app.state.executions
+
+    def work(busy_robots: dict[str, str], busy_objects: dict[str, str]) -> dict:
         recipe = _choose_recipe(kb, service, options.environment)
-        problem, excluded = problem_for_recipe(kb, recipe, environment=options.environment)
-        schedule = planner.plan(planner.Problem.from_dict(problem), method, bid_rule=bid_rule)
+        _refuse_objects_in_use(kb, recipe, busy_objects)
+        problem, excluded = problem_for_recipe(kb, recipe, environment=options.environment,
+                                               busy=busy_robots)
+        try:
+            schedule = planner.plan(planner.Problem.from_dict(problem), method,
+                                    bid_rule=bid_rule)
+        except planner.ProblemError as exc:
+            busy = {r: why for r, why in excluded.items() if r in busy_robots}
+            if not busy:
+                raise
+            raise ApiError(409, f"Service {service!r} cannot be planned while robots it needs "
+                           f"are busy ({exc}).", kind="busy",
+                           errors=[{"loc": ["path", "id"], "msg": f"{r} is {why}"}
+                                   for r, why in sorted(busy.items())]) from None
         return {"id": uuid.uuid4().hex, "service": service, "recipe": recipe,
                 "status": "planned", "excluded": excluded, "problem": problem,
                 "schedule": schedule.to_dict()}
 
-    try:
-        record = await run_blocking(work)
-    except KnowledgeError as exc:
-        raise ApiError(422, str(exc), errors=[{"loc": ["body", "environment"], "msg": str(exc)}],
-                       kind="validation") from None
-    except planner.ProblemError as exc:  # the knowledge base holds facts the planner refuses
-        raise ApiError(409, f"The knowledge base does not make a plannable problem: {exc}",
-                       errors=[{"loc": ["problem", *e["loc"]], "msg": e["msg"]}
-                               for e in exc.errors], kind="not-plannable") from None
-    execution = app.state.executions.begin(record)
+    # Overlapping requests (paper §3) share the kitchen: a request plans without the robots
+    # and objects that running executions still need, and it begins before the next one looks.
+    async with runner.admission:
+        try:
+            record = await run_blocking(work, *runner.commitments())
+        except KnowledgeError as exc:
+            raise ApiError(422, str(exc), kind="validation",
+                           errors=[{"loc": ["body", "environment"], "msg": str(exc)}]) from None
+        except planner.ProblemError as exc:  # the knowledge base holds facts the planner refuses
+            raise ApiError(409, f"The knowledge base does not make a plannable problem: {exc}",
+                           errors=[{"loc": ["problem", *e["loc"]], "msg": e["msg"]}
+                                   for e in exc.errors], kind="not-plannable") from None
+        execution = runner.begin(record)
     record.update(status="executing", execution=execution.id)
     app.state.requests[record["id"]] = record
     app.state.records.put("request", record["id"], record)  # kept across restarts
