@@ -44,7 +44,7 @@ from __future__ import annotations
 import heapq
 from collections import deque
 
-from planner.model import Problem
+from planner.model import DEADLINE_TOLERANCE, Problem
 from planner.timing import TravelTable
 
 INF = float("inf")
@@ -198,7 +198,7 @@ class _Auction:
                     break
         end_k = self.finish[seq[-1]] if L else 0.0
         M = self.makespan
-        dl = self.deadline[t]
+        dl = self.deadline[t] + DEADLINE_TOLERANCE
         prio = -self.prio[t]
         order = self.order[t]
         rest = self.rest[t]
@@ -220,7 +220,7 @@ class _Auction:
                 x = seq[i]
                 a = f + (table[lt][loc[x]] if table else 0.0)
                 new_m = max(M, a + self.tail[x], f + rest)
-                late = f > dl or a > self.latest[x] + 1e-9
+                late = f > dl or a > self.latest[x] + DEADLINE_TOLERANCE
                 new_end = max(end_k, a + self.chain[x])
             else:
                 new_m = max(M, f + rest)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from planner.model import Problem, longest_distance, time_horizon
+from planner.model import DEADLINE_TOLERANCE, Problem, longest_distance, time_horizon
 from planner.timing import TravelTable, earliest_times
 
 SCALE = 1000  # ms
@@ -141,5 +141,5 @@ def solve_exact(problem: Problem, incumbent: list[list[int]], travel: TravelTabl
 def _value(problem: Problem, finish: list[float]) -> tuple[int, float]:
     """(late tasks, makespan): meeting deadlines comes first, as in the other methods."""
     late = sum(1 for t, task in enumerate(problem.tasks)
-               if task.deadline is not None and finish[t] > task.deadline + 1e-6)
+               if task.deadline is not None and finish[t] > task.deadline + DEADLINE_TOLERANCE)
     return late, max(finish)

@@ -34,7 +34,7 @@ from __future__ import annotations
 import random
 import time
 
-from planner.model import Problem
+from planner.model import DEADLINE_TOLERANCE, Problem
 from planner.timing import TravelTable, earliest_times
 
 # At most ~0.75 s of CPU on the project machine (~0.75 us per task per timing pass,
@@ -113,7 +113,7 @@ class _Search:
             return None
         _, finish = times
         late = sum(1 for t, task in enumerate(self.p.tasks)
-                   if task.deadline is not None and finish[t] > task.deadline + 1e-6)
+                   if task.deadline is not None and finish[t] > task.deadline + DEADLINE_TOLERANCE)
         return (late, round(max(finish), 9), round(sum(finish), 9))
 
     def critical(self, seqs: list[list[int]]) -> list[int]:

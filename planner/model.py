@@ -22,6 +22,9 @@ from planner.errors import ProblemError
 TASK_METADATA = ("name", "type", "action", "object", "surface", "meta")
 ROBOT_METADATA = ("name", "kind", "base", "meta")
 PROBLEM_METADATA = ("name", "description", "meta")
+# A task finishing within this of its deadline is on time (0.1 + 0.2 > 0.3 in floats); every
+# method and the schedule check count lateness alike.
+DEADLINE_TOLERANCE = 1e-6
 
 _TASK_FIELDS = {"id", "capability", "duration", "location", "predecessors", "durations",
                 "release", "deadline", *TASK_METADATA}
@@ -263,8 +266,7 @@ def _parse(data: Any) -> Problem:
             continue
         if t.deadline is not None:
             fastest = min(t.durations.get(r.id, t.duration) for r in able)
-            # Same tolerance as the late check of a schedule: 0.1 + 0.2 > 0.3 in floats.
-            if t.release + fastest > t.deadline + 1e-6:
+            if t.release + fastest > t.deadline + DEADLINE_TOLERANCE:
                 err(["tasks", i, "deadline"],
                     f"task {t.id!r} cannot meet its deadline {t.deadline}: release {t.release} "
                     f"+ fastest duration {fastest} is later")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from planner.model import Problem
+from planner.model import DEADLINE_TOLERANCE, Problem
 from planner.stn import STN
 from planner.timing import TravelTable, build_stn, earliest_times
 
@@ -87,8 +87,8 @@ def make_schedule(problem: Problem, sequences: list[list[int]], method: str,
     order = sorted(range(len(tasks)), key=lambda t: (start[t], finish[t], robot_of[t]))
     assignments = tuple(Assignment(tasks[t].id, robots[robot_of[t]].id, start[t], finish[t])
                         for t in order)
-    late = tuple(tasks[t].id for t in order
-                 if tasks[t].deadline is not None and finish[t] > tasks[t].deadline + 1e-6)
+    late = tuple(tasks[t].id for t in order if tasks[t].deadline is not None
+                 and finish[t] > tasks[t].deadline + DEADLINE_TOLERANCE)
     makespan = max(finish)
     return Schedule(
         assignments=assignments, makespan=makespan, lower_bound=lower_bound,

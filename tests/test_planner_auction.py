@@ -1,7 +1,7 @@
 """The auction's incremental bookkeeping equals a from-scratch recomputation."""
 import pytest
 
-from planner import Problem
+from planner import Problem, plan
 from planner.auction import _Auction, bottom_levels
 from planner.generate import random_problem
 from planner.timing import TravelTable, earliest_times
@@ -52,3 +52,18 @@ def test_bottom_levels_by_hand():
                    {"id": "b", "capability": "C", "duration": 4, "location": "x", "predecessors": ["a"]},
                    {"id": "c", "capability": "C", "duration": 1, "location": "x", "predecessors": ["a"]}]}
     assert bottom_levels(Problem.from_dict(d)) == [7, 4, 1]
+
+
+def test_a_finish_at_its_deadline_up_to_float_rounding_is_on_time_when_bidding():
+    # T on R1 ends at 0.1 + 0.2 = 0.30000000000000004, its deadline 0.3 in floats: on time,
+    # as the schedule check counts it. Counted late, the bid went to R2, in front of U (10.25).
+    problem = Problem.from_dict({
+        "locations": {"a": [0, 0]},
+        "robots": [{"id": "R1", "capabilities": ["C"], "location": "a"},
+                   {"id": "R2", "capabilities": ["C", "D"], "location": "a"}],
+        "tasks": [{"id": "U", "capability": "D", "duration": 10, "location": "a"},
+                  {"id": "T", "capability": "C", "duration": 0.2, "location": "a",
+                   "release": 0.1, "deadline": 0.3, "durations": {"R2": 0.15}}]})
+    schedule = plan(problem, "auction").to_dict()
+    assert {a["task"]: a["robot"] for a in schedule["assignments"]} == {"U": "R2", "T": "R1"}
+    assert schedule["makespan"] == 10.0 and schedule["late"] == []
