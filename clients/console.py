@@ -14,6 +14,7 @@ from typing import Any
 from clients.client import CassiaClient, CassiaError, dumps
 
 OK, FAILED, BAD_INPUT, UNREACHABLE = 0, 1, 2, 3
+INTERRUPTED = 130  # Ctrl-C, as a shell reports SIGINT
 
 
 def positive_float(text: str) -> float:

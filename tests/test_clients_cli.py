@@ -160,3 +160,61 @@ def test_demo_splits_handed_over_tasks_at_the_let_go_times():
     # the replay executor's events carry no simulated times: nothing measured to show
     assert measured_segments([{"type": "task_started", "task": "0"},
                               {"type": "task_finished", "task": "0"}]) == []
+
+
+def one_task_service(client: CassiaClient, name: str, duration: float) -> str:
+    """A service of one sugar-unpacking task lasting ``duration`` schedule seconds."""
+    client.sparql_update(f"INSERT DATA {{ GRAPH <http://cassia.dev/graph/instances> {{ "
+                         f"<http://cassia.dev/data#{name}> a <http://cassia.dev/ont#Service> }} }}")
+    task = next(t for t in client.recipes.get("unpack_groceries").tasks if t.id == "0")
+    client.recipes.create({"id": f"{name}_recipe", "label": name, "realizes": name,
+                           "tasks": [{**task.model_dump(exclude_none=True), "duration": duration}]})
+    return name
+
+
+def test_executions_list_show_follow_and_cancel(cli, service):
+    with CassiaClient(service.url, data_dir=service.data_dir) as c:
+        # ~1 h of schedule at the service's 50x: still running whatever the machine's load
+        long = c.request_service(one_task_service(c, "slow_sugar", 180_000.0))
+    code, out, _ = cli("executions")
+    assert code == 0 and out.splitlines()[0].split() == ["execution", "recipe", "status",
+                                                         "tasks", "ended"]
+    assert [line.split() for line in out.splitlines() if line.startswith(long.execution)] == [
+        [long.execution, "slow_sugar_recipe", "running", "0/1"]]
+    code, out, _ = cli("executions", "show", long.execution)
+    robot = long.schedule["assignments"][0]["robot"]
+    assert code == 0 and "slow_sugar_recipe running" in out
+    assert ["0", robot, "running", "0.0", "180000.0"] in [line.split() for line in out.splitlines()]
+    code, out, err = cli("executions", "cancel", long.execution)
+    assert code == 0, err
+    assert out.strip() == f"execution {long.execution}: cancelled (1/1 tasks ended)"
+    view = json.loads(cli("executions", "show", long.execution, "--json")[1])
+    assert view["status"] == "cancelled" and view["tasks"]["0"]["state"] == "aborted"
+    code, _, err = cli("executions", "cancel", long.execution)  # it has ended
+    assert code == 1 and "409" in err
+    code, _, err = cli("executions", "show", "no-such-execution")
+    assert code == 2 and "404" in err  # bad input
+
+    with CassiaClient(service.url, data_dir=service.data_dir) as c:
+        short = c.request_service(one_task_service(c, "quick_sugar", 5.0))
+    code, out, err = cli("executions", "follow", short.execution)
+    assert code == 0, err
+    assert out.strip() == f"execution {short.execution}: succeeded (1/1 tasks ended)"
+    assert "executing" in err  # the progress bar is on stderr
+
+
+def test_ctrl_c_while_following_a_request_leaves_its_execution_running(cli, service,
+                                                                        monkeypatch):
+    import clients.cli.services
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(clients.cli.services, "follow_execution", interrupted)
+    with CassiaClient(service.url, data_dir=service.data_dir) as c:
+        name = one_task_service(c, "followed_sugar", 180_000.0)
+        code, _, err = cli("services", "request", name)
+        assert code == 130
+        running = [e for e in c.executions() if e.recipe == "followed_sugar_recipe"]
+        assert [e.status for e in running] == ["running"]
+        assert f"cassia executions cancel {running[0].id}" in err
+        c.cancel_execution(running[0].id)

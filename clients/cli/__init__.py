@@ -12,12 +12,15 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from clients.console import INTERRUPTED
+
 # One line per subcommand module; a module is imported only to register its parser.
 SUBCOMMANDS: tuple[str, ...] = (
     "plan",
     "serve",
     "demo",
     "services",
+    "executions",
     "state",
     "actors",
     "sparql",
@@ -44,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return INTERRUPTED
     except Exception as exc:  # a bug or an unforeseen fault: one line, never a traceback
         print(f"cassia {args.command}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1

@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from clients.client import CassiaClient, dumps
-from clients.console import (FAILED, OK, add_connection_args, emit, follow_execution, run_client,
+from clients.console import (FAILED, INTERRUPTED, OK, add_connection_args, emit, follow_execution, run_client,
                              schedule_table, table)
 
 
@@ -53,7 +53,13 @@ def _request(client: CassiaClient, args: argparse.Namespace) -> int:
     options = {"method": args.method, "environment": getattr(args, "environment", None)}
     request = client.request_service(args.id, {k: v for k, v in options.items() if v})
     total = len(request.schedule.get("assignments", []))
-    status, events = follow_execution(client, request.execution, total, quiet=args.json)
+    try:
+        status, events = follow_execution(client, request.execution, total, quiet=args.json)
+    except KeyboardInterrupt:  # stops following only: the robots are not stopped by a Ctrl-C
+        print(f"cassia services request: stopped following; execution {request.execution} "
+              f"goes on (cassia executions cancel {request.execution} stops it)",
+              file=sys.stderr)
+        return INTERRUPTED
     execution = client.execution(request.execution)
     if args.json:
         print(dumps({"request": request, "execution": execution, "events": events}))
