@@ -358,3 +358,24 @@ def test_service_gone_mid_execution_is_reported(browser, slow_service):
         page.click("#sparql-form button")
         page.wait_for_function("document.querySelector('#sparql-status').textContent"
                                ".includes('could not be reached')", timeout=30_000)
+
+
+def test_stop_button_cancels_the_running_execution(browser, slow_service):
+    with open_page(browser, slow_service.url) as page:
+        assert page.locator("#cancel-execution").is_hidden()  # nothing runs yet
+        request_until_two_tasks_ran(page, slow_service)
+        execution = page.inner_text("#request-status").split()[1]
+        page.click("#cancel-execution")
+        page.wait_for_selector("#request-status[data-final=cancelled]")
+        assert page.inner_text("#request-status").startswith(f"execution {execution} cancelled")
+        assert page.locator("#cancel-execution").is_hidden()
+        with CassiaClient(slow_service.url) as c:
+            view = c.execution(execution)
+        assert view.status == "cancelled"
+        states = {t: p.state for t, p in view.tasks.items()}
+        assert list(states.values()).count("succeeded") >= 2
+        stopped = {t for t, s in states.items() if s == "aborted"}
+        # a task stopped mid-way shows as not done on the chart
+        for task in stopped:
+            assert "failed" in page.get_attribute(f"#gantt .bar[data-task='{task}']",
+                                                  "class").split()

@@ -195,6 +195,9 @@ function follow(req) {
   let done = 0;
   const running = () => status("#request-status", `execution ${req.execution} running: ${done}/${total} tasks`);
   running();
+  const stop = $("#cancel-execution");
+  stop.dataset.execution = req.execution;
+  stop.hidden = false;
   const source = following = new EventSource(`executions/${req.execution}/events`);
   let seen = -1, lost = false;
   const on = (type, handle) => source.addEventListener(type, (e) => {
@@ -229,6 +232,7 @@ function follow(req) {
   on("execution_finished", async (ev) => {
     source.close();
     if (following === source) following = null;
+    if (stop.dataset.execution === req.execution) stop.hidden = true;
     const text = `execution ${req.execution} ${ev.status}: ${done}/${total} tasks`;
     status("#request-status", text, ev.status !== "succeeded");
     try {
@@ -256,6 +260,22 @@ function follow(req) {
     }
   };
 }
+
+// Stop the execution shown: its running tasks are aborted, the pending ones cancelled; the
+// event stream then ends it on the page as for any other end.
+$("#cancel-execution").addEventListener("click", async () => {
+  const button = $("#cancel-execution");
+  const id = button.dataset.execution;
+  button.disabled = true;
+  try {
+    await api(`executions/${id}/cancel`, { method: "POST" });
+    status("#request-status", `execution ${id}: stopping…`);
+  } catch (e) {
+    status("#request-status", describe(e), true);
+  } finally {
+    button.disabled = false;
+  }
+});
 
 // After a reload (or in another tab): follow the execution still running, if any.
 async function resume() {
