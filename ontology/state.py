@@ -42,6 +42,7 @@ def _validate(kb, entity: str, kind: str, value, relation: str | None):
         if place is None or not bool(kb.query("ASK { ?s a ?t }",
                                                init_bindings={"s": place}).askAnswer):
             raise KnowledgeError(f"unknown surface {value!r}", term=str(value))
+        _refuse_cycle(kb, subject, place, relation or "on")
         return subject, [(subject, rel, place)], Literal(terms.local(place)), rel
     if kind == "availability":
         if not terms.is_instance(kb, subject, CASSIA.Actor):
@@ -63,6 +64,25 @@ def _validate(kb, entity: str, kind: str, value, relation: str | None):
     if not isinstance(value, str) or not value:
         raise KnowledgeError(f"{kind} state must be a non-empty string", term="value")
     return subject, [(subject, _PRED[kind], Literal(value))], Literal(value), None
+
+
+def _refuse_cycle(kb, subject: URIRef, place: URIRef, relation: str) -> None:
+    """KnowledgeError when ``subject`` would end up on or inside itself: ``place`` is the
+    subject, or is now (through the current locations, followed to the top) on or inside it."""
+    at, seen = place, set()
+    while at not in seen:
+        if at == subject:
+            what = "itself" if place == subject else f"{terms.local(place)}, which is on or " \
+                                                     f"inside {terms.local(subject)}"
+            raise KnowledgeError(f"{terms.local(subject)} cannot be {relation} {what}",
+                                 term="value")
+        seen.add(at)
+        rows = list(kb.query("SELECT ?p WHERE { ?s ?r ?p VALUES ?r { <%s> <%s> } }"
+                             % tuple(RELATIONS.values()), init_bindings={"s": at},
+                             default_graph_uris=[STATE_GRAPH]))
+        if not rows:
+            return
+        at = rows[0][0]
 
 
 def change_triples(kb, entity: str, kind: str, value, *, relation: str | None = None,

@@ -47,6 +47,8 @@ def test_backdated_event_changes_history_not_present(kb):
     (("fridge", "door", "ajar"), "value"),
     (("sugar", "availability", True), "sugar"),       # not an actor
     (("M0", "availability", "yes"), "value"),
+    (("sugar", "location", "sugar"), "value"),        # on itself
+    (("box", "location", "coffee"), "value"),         # the coffee is inside the box
 ])
 def test_bad_state_changes_are_named_and_leave_nothing(kb, args, term):
     before = kb.count()
