@@ -1,6 +1,8 @@
 """``plan``: one entry point over every method."""
 from __future__ import annotations
 
+import math
+
 from planner.auction import BID_RULES, auction
 from planner.bounds import lower_bound
 from planner.greedy import greedy
@@ -33,13 +35,20 @@ def plan(problem: Problem, method: str = DEFAULT_METHOD, *, bid_rule: str = DEFA
 
     Deadlines are never dropped silently: a schedule that misses one comes back with
     ``feasible`` False and ``late`` naming the tasks. Raises ``ValueError`` for an unknown
-    method or bid rule, ``RuntimeError`` when exact mode lacks OR-Tools or the model would
+    method or bid rule, a time limit that is not a positive number, or a seed that is not an integer, ``RuntimeError`` when exact mode lacks OR-Tools or the model would
     be too large.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
     if bid_rule not in BID_RULES:
         raise ValueError(f"unknown bid_rule {bid_rule!r}; choose from {', '.join(BID_RULES)}")
+    if time_limit_s is not None and (isinstance(time_limit_s, bool)
+                                     or not isinstance(time_limit_s, (int, float))
+                                     or not 0 < time_limit_s < math.inf):
+        raise ValueError(f"time_limit_s must be a positive finite number of seconds or None, "
+                         f"not {time_limit_s!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ValueError(f"seed must be an integer, not {seed!r}")
     if method == "exact":
         from planner.exact import check_size
         check_size(problem)  # fail before any work

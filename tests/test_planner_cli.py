@@ -74,7 +74,7 @@ def test_gantt_suffix_checked(capsys):
     assert main(["plan", "--scenario", "kitchen-sim1", "--gantt", "chart.pdf"]) == 2
 
 
-@pytest.mark.parametrize("limit", ["0", "-1", "nan"])
+@pytest.mark.parametrize("limit", ["0", "-1", "nan", "inf"])
 def test_time_limit_must_be_positive(capsys, limit):
     assert main(["plan", "--scenario", "kitchen-sim1", "--time-limit", limit]) == 2
     assert "--time-limit must be > 0" in capsys.readouterr().err

@@ -126,6 +126,17 @@ def test_unknown_method_and_bid_rule():
         plan(p, "auction", bid_rule="cheapest")
 
 
+@pytest.mark.parametrize("options, message", [
+    ({"time_limit_s": 0}, "time_limit_s"), ({"time_limit_s": -1.0}, "time_limit_s"),
+    ({"time_limit_s": float("nan")}, "time_limit_s"), ({"time_limit_s": float("inf")}, "time_limit_s"),
+    ({"time_limit_s": "5"}, "time_limit_s"), ({"time_limit_s": True}, "time_limit_s"),
+    ({"seed": 1.5}, "seed"), ({"seed": "1"}, "seed"), ({"seed": None}, "seed"),
+])
+def test_bad_time_limit_or_seed_is_refused_before_any_work(options, message):
+    with pytest.raises(ValueError, match=message):
+        plan(Problem.from_dict(two_robots()), "auction+improve", **options)
+
+
 def test_schedule_dict_shape():
     out = plan(Problem.from_dict(random_problem(6, 2, seed=2)), "auction").to_dict()
     assert set(out) >= {"makespan", "lower_bound", "gap", "method", "assignments", "stn"}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from planner import (BID_RULES, DEFAULT_BID_RULE, DEFAULT_METHOD, METHODS, SCENARIOS, Problem,
@@ -40,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
     if (args.problem is None) == (args.scenario is None):
         print("cassia plan: give either PROBLEM.json or --scenario", file=sys.stderr)
         return 2
-    if args.time_limit is not None and not args.time_limit > 0:
-        print(f"cassia plan: --time-limit must be > 0 seconds, got {args.time_limit}",
+    if args.time_limit is not None and not 0 < args.time_limit < math.inf:
+        print(f"cassia plan: --time-limit must be > 0 seconds and finite, got {args.time_limit}",
               file=sys.stderr)
         return 2
     if args.gantt and not args.gantt.lower().endswith((".png", ".svg")):
