@@ -164,17 +164,18 @@ class ExecutionRunner:
         # not both plan with the same free robot.
         self.admission = anyio.Lock()
 
-    def commitments(self) -> tuple[dict[str, str], dict[str, str]]:
-        """What running executions still need: ``(robots, objects)``, each robot or object
-        with a task pending or running mapped to the execution that has it. A robot whose
-        tasks there are all done is free again while its execution goes on."""
+    def commitments(self, excluding: str | None = None) -> tuple[dict[str, str], dict[str, str]]:
+        """What running executions (but ``excluding``) still need: ``(robots, objects)``,
+        each robot or object with a task pending or running mapped to the execution that has
+        it. A robot whose tasks there are all done is free again while its execution goes on.
+        Safe to call from a simulator's thread (it only reads)."""
         robots: dict[str, str] = {}
         objects: dict[str, str] = {}
-        for ex in self.executions.values():
-            if ex.status in TERMINAL:
+        for ex in list(self.executions.values()):
+            if ex.status in TERMINAL or ex.id == excluding:
                 continue
             moves = {t["id"]: t.get("object") for t in ex.problem.get("tasks", [])}
-            for task, progress in ex.tasks.items():
+            for task, progress in list(ex.tasks.items()):
                 if progress["state"] in ("pending", "running"):
                     robots.setdefault(progress["robot"], ex.id)
                     if moves.get(task):

@@ -8,7 +8,8 @@ the simulator's (``ok``: the object rests on the target surface); its object's l
 the surface the simulator found it on. Cancelling stops the simulation at its next event.
 
 Running tasks are handed over by spatial suitability (the paper's allocate-then-decompose:
-:mod:`simulator.suitability.kitchen_policy`), so an execution's events include ``handover``.
+:mod:`simulator.suitability.kitchen_policy`), so an execution's events include ``handover``;
+never to a robot that another running execution still needs.
 :func:`auto` (the default executor) simulates what the kitchen can simulate — its robots, and
 tasks that say which object they move — and replays anything else (a recipe a user wrote for
 objects the kitchen does not have).
@@ -40,7 +41,8 @@ async def pybullet(runner: Any, ex: Any) -> None:
             from simulator.suitability.kitchen_policy import kitchen_handover_policy
 
             steps = run(ex.schedule, problem, scenario=runner.scenario,
-                        handover_policy=kitchen_handover_policy(runner.scenario))
+                        handover_policy=not_borrowing_elsewhere(
+                            kitchen_handover_policy(runner.scenario), runner, ex.id))
             try:
                 for event in steps:
                     if stop.is_set():
@@ -74,6 +76,17 @@ async def pybullet(runner: Any, ex: Any) -> None:
         stop.set()
         with anyio.CancelScope(shield=True):
             await doors.close()
+
+
+def not_borrowing_elsewhere(policy: Any, runner: Any, execution: str) -> Any:
+    """``policy`` offered no free agent that another running execution still needs: each
+    execution simulates a kitchen of its own, and would otherwise borrow a robot for a
+    handover that is busy in another one."""
+    def without_busy(task: dict, waypoints: Any, current: str, free: list[str],
+                     kitchen: Any) -> Any:
+        busy = runner.commitments(excluding=execution)[0]
+        return policy(task, waypoints, current, [a for a in free if a not in busy], kitchen)
+    return without_busy
 
 
 def simulable(problem: dict, scenario: str) -> bool:

@@ -286,6 +286,26 @@ async def test_default_executor_runs_the_kitchen_in_physics_with_handovers(seede
         assert any(e["sim_time"] < planned[e["task"]] - 1.0 for e in finished)
 
 
+async def test_a_handover_never_borrows_a_robot_another_execution_still_needs():
+    from server.executions import Execution, ExecutionRunner
+    from server.sim_executor import not_borrowing_elsewhere
+
+    runner = ExecutionRunner(kb=None, time_scale=1.0)
+    for ident, robot, state in (("other", "M1", "pending"), ("done", "M0", "succeeded"),
+                                ("mine", "CAPDI", "running")):
+        runner.executions[ident] = Execution(
+            id=ident, request="r", recipe="x", schedule={}, problem={"tasks": [{"id": "0"}]},
+            tasks={"0": {"robot": robot, "state": state}})
+    offered = []
+    policy = not_borrowing_elsewhere(lambda t, w, c, free, k: offered.append(free), runner,
+                                     "mine")
+    policy({}, [], "M2", ["M0", "M1", "CAPDI"], None)
+    assert offered == [["M0", "CAPDI"]]  # M1 is still needed by "other"; CAPDI is ours
+    runner.executions["other"].status = "cancelled"
+    policy({}, [], "M2", ["M0", "M1", "CAPDI"], None)
+    assert offered[-1] == ["M0", "M1", "CAPDI"]
+
+
 def test_auto_replays_what_the_kitchen_cannot_simulate():
     import planner
     from server.sim_executor import simulable
