@@ -11,12 +11,14 @@ place.
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
 
 import numpy as np
 
 from simulator import clearance, grip, ik, motion
 from simulator.motion import MotionError
+from simulator.robot_models import AgentMount
 from simulator.world import OBJECTS, Kitchen
 
 
@@ -38,6 +40,19 @@ def _mobile_base_for(kitchen: Kitchen, agent: str, xyz: np.ndarray, axis) -> np.
     return found[1]
 
 
+# Base poses CAPDI's reach search tries: its path sampled every 5 cm.
+BASE_STEP = 0.05
+
+
+@functools.cache
+def _base_samples(mount: AgentMount) -> tuple[motion.PathPolyline, np.ndarray, np.ndarray]:
+    """(path, samples (k, 3), their arc lengths (k,)): fixed per mount, so computed once
+    (the search below runs hundreds of times per execution)."""
+    path = motion.PathPolyline(mount.path)
+    samples = mount.path_samples(BASE_STEP)
+    return path, samples, np.array([path.locate(b) for b in samples])
+
+
 def _mobile_reach(kitchen: Kitchen, agent: str, xyz: np.ndarray, axis,
                   seed: np.ndarray | None = None,
                   within: float = np.inf) -> tuple[np.ndarray, np.ndarray] | None:
@@ -46,22 +61,31 @@ def _mobile_reach(kitchen: Kitchen, agent: str, xyz: np.ndarray, axis,
     from simulator.reach import grasp_config
 
     mount = kitchen.mounts[agent]
-    path = motion.PathPolyline(mount.path)
+    path, samples, arcs = _base_samples(mount)
     here = path.locate(kitchen.base_xyz[agent])
-    samples = mount.path_samples(0.05)
-    order = sorted((b for b in samples if abs(path.locate(b) - here) <= within),
-                   key=lambda b: abs(path.locate(b) - here))
+    away = [abs(s - here) for s in arcs.tolist()]
+    order = sorted((i for i, d in enumerate(away) if d <= within), key=away.__getitem__)
     saved = kitchen.base_xyz[agent]
+    if order:
+        # Trying a pose (grasp_config) puts the arm back where it was, at rest (set_arm
+        # zeroes the joint velocities). Done once here, so that skipping poses below leaves
+        # the world exactly as trying them would.
+        kitchen.set_arm(agent, kitchen.arm_q(agent))
     try:
         entry = motion.entry_point(np.asarray(xyz, float), axis)
-        for b in order:
-            kitchen.set_base(agent, tuple(b))
+        for i in order:
+            b = tuple(float(c) for c in samples[i])
+            # most poses are too far for the arm: IK's own fast rejection, without moving
+            # the robot there first
+            if ik.out_of_reach(mount.model, mount.base_pose(b), xyz, axis):
+                continue
+            kitchen.set_base(agent, b)
             # the hand must also get out along the approach from there
             q = grasp_config(kitchen, agent, xyz, axis, seed=seed)
             if q is not None and ik.solve(
                     mount.model, kitchen.base_transform(agent), entry, axis,
                     axis_tol=motion.TRANSIT_AXIS_TOL, axis_weight=0.05).ok:
-                return q, np.asarray(b)
+                return q, samples[i].copy()
     finally:
         kitchen.set_base(agent, saved)
     return None

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -61,37 +62,45 @@ class ArmModel:
         """Upper bound on the shoulder-to-wrist-centre distance (links 2..n-1)."""
         return float(np.sum(np.abs(self.dh[1:-1, 0])) + np.sum(np.abs(self.dh[1:-1, 2])))
 
+    @cached_property
+    def _dh_constants(self) -> tuple[np.ndarray, ...]:
+        """``(a, offset, cos alpha, sin alpha, template)``: the template holds the entries of
+        each ``A_i`` that do not depend on ``q`` (frames run thousands of times per task)."""
+        a, alpha, d, offset = (self.dh[:, k].copy() for k in range(4))
+        ca = np.array([math.cos(x) for x in alpha])
+        sa = np.array([math.sin(x) for x in alpha])
+        template = np.zeros((self.dof, 4, 4))
+        template[:, 2, 1], template[:, 2, 2] = sa, ca
+        template[:, 2, 3], template[:, 3, 3] = d, 1.0
+        return a, offset, ca, sa, template
+
     def frames(self, q: np.ndarray) -> np.ndarray:
         """All DH frames ``T_0 .. T_n`` in the base frame: (..., n) -> (..., n+1, 4, 4).
 
-        O(n) matrix products per configuration, vectorized over the batch.
+        ``A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)``; O(n) matrix products per configuration,
+        vectorized over the batch.
         """
         q = np.asarray(q, dtype=float)
         if q.shape[-1] != self.dof:
             raise ValueError(f"{self.name}: q has {q.shape[-1]} joints, model has {self.dof}")
-        batch = q.shape[:-1]
-        out = np.empty(batch + (self.dof + 1, 4, 4))
-        out[..., 0, :, :] = np.eye(4)
-        for i, (a, alpha, d, offset) in enumerate(self.dh):
-            theta = q[..., i] + offset
-            ct, st = np.cos(theta), np.sin(theta)
-            ca, sa = math.cos(alpha), math.sin(alpha)
-            # A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
-            A = np.zeros(batch + (4, 4))
-            A[..., 0, 0] = ct
-            A[..., 0, 1] = -st * ca
-            A[..., 0, 2] = st * sa
-            A[..., 0, 3] = a * ct
-            A[..., 1, 0] = st
-            A[..., 1, 1] = ct * ca
-            A[..., 1, 2] = -ct * sa
-            A[..., 1, 3] = a * st
-            A[..., 2, 1] = sa
-            A[..., 2, 2] = ca
-            A[..., 2, 3] = d
-            A[..., 3, 3] = 1.0
-            out[..., i + 1, :, :] = out[..., i, :, :] @ A
-        return out
+        a, offset, ca, sa, template = self._dh_constants
+        theta = q + offset
+        ct, st = np.cos(theta), np.sin(theta)
+        A = np.empty(q.shape + (4, 4))
+        A[...] = template
+        A[..., 0, 0] = ct
+        A[..., 0, 1] = -st * ca
+        A[..., 0, 2] = st * sa
+        A[..., 0, 3] = a * ct
+        A[..., 1, 0] = st
+        A[..., 1, 1] = ct * ca
+        A[..., 1, 2] = -ct * sa
+        A[..., 1, 3] = a * st
+        F = np.empty(q.shape[:-1] + (self.dof + 1, 4, 4))
+        F[..., 0, :, :] = np.eye(4)
+        for i in range(self.dof):
+            np.matmul(F[..., i, :, :], A[..., i, :, :], out=F[..., i + 1, :, :])
+        return F
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Tool frame in the base frame: (..., n) -> (..., 4, 4)."""
@@ -106,16 +115,16 @@ class ArmModel:
         return self.jacobian_from_frames(self.frames(q))
 
     @staticmethod
-    def jacobian_from_frames(T: np.ndarray) -> np.ndarray:
+    def jacobian_from_frames(F: np.ndarray) -> np.ndarray:
         """The geometric Jacobian from precomputed :meth:`frames` (saves one FK pass)."""
-        z = T[..., :-1, :3, 2]                      # (..., n, 3)
-        p = T[..., :-1, :3, 3]                      # (..., n, 3)
-        pe = T[..., -1:, :3, 3]                     # (..., 1, 3)
-        d = pe - p
-        jv = np.stack([z[..., 1] * d[..., 2] - z[..., 2] * d[..., 1],     # z x d, written out:
-                       z[..., 2] * d[..., 0] - z[..., 0] * d[..., 2],     # np.cross is slow
-                       z[..., 0] * d[..., 1] - z[..., 1] * d[..., 0]], axis=-2)
-        return np.concatenate([jv, np.swapaxes(z, -1, -2)], axis=-2)
+        z = F[..., :-1, :3, 2]                          # (..., n, 3)
+        d = F[..., -1:, :3, 3] - F[..., :-1, :3, 3]     # (..., n, 3)
+        J = np.empty(F.shape[:-3] + (6, F.shape[-3] - 1))
+        J[..., 0, :] = z[..., 1] * d[..., 2] - z[..., 2] * d[..., 1]  # z x d written out:
+        J[..., 1, :] = z[..., 2] * d[..., 0] - z[..., 0] * d[..., 2]  # np.cross is slow
+        J[..., 2, :] = z[..., 0] * d[..., 1] - z[..., 1] * d[..., 0]
+        J[..., 3:, :] = np.swapaxes(z, -1, -2)
+        return J
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         q = np.asarray(q, dtype=float)

@@ -79,3 +79,27 @@ def test_mico_reach_is_about_0_7_m():
     shoulder = np.array([0.0, 0.0, MICO.dh[0, 2]])
     r = np.linalg.norm(pts - shoulder, axis=1).max()
     assert 0.65 < r < 0.76
+
+
+@pytest.mark.parametrize("model", [MICO, CAPDI_ARM], ids=lambda m: m.name)
+def test_ik_seeds_refined_together_end_as_each_would_alone(model):
+    # The fixed seeds are refined in one vectorized loop (speed); a seed's result must not
+    # depend on which others share the loop, or on when they stop.
+    from simulator import ik
+
+    rng = np.random.default_rng(7)
+    chain = ik._chain(model)
+    reached = 0
+    for _ in range(25):
+        tool = model.fk(rng.uniform(model.joint_lower, model.joint_upper))
+        target = tool[:3, 3] + rng.normal(0, 0.05, 3)  # some reachable, some not
+        together = list(ik.candidates(model, np.eye(4), target, tool[:3, 2]))
+        if len(together) == 1:
+            continue  # rejected at once: nothing was refined
+        tgt, app = ik._in_base(np.eye(4), target, tool[:3, 2])
+        problem = ik._Problem(chain, model, tgt, app, 2e-3, 0.03, 150, 0.05, 1.0)
+        alone = [next(ik._refine_all(problem, seed[None])) for seed in chain.seeds]
+        assert [r.q.tolist() for r in together] == [r.q.tolist() for r in alone]
+        assert [r.ok for r in together] == [r.ok for r in alone]
+        reached += any(r.ok for r in together)
+    assert reached >= 5  # the case that matters: targets some seed reaches

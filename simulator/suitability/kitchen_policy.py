@@ -62,8 +62,13 @@ def trajectory_configs(kitchen: Any, agent: str, waypoints: np.ndarray
     bases = np.tile([*kitchen.base_xyz[agent], mount.base_yaw], (n, 1))
     saved = kitchen.base_xyz[agent]
     seed = None
+    waypoints = np.asarray(waypoints, dtype=float)
     try:
-        for i, wp in enumerate(np.asarray(waypoints, dtype=float)):
+        for i, wp in enumerate(waypoints):
+            if i > 0 and not reached[i - 1] and np.array_equal(wp, waypoints[i - 1]):
+                # the same search from the same seed and base as the previous waypoint's,
+                # which failed (points under a vertical stretch share their put-down point)
+                continue
             found = reach_config(kitchen, agent, wp, seed=seed,
                                  within=DRIVE_STEP if reached.any() else np.inf)
             if found is not None:
