@@ -197,10 +197,12 @@ class ExecutionRunner:
             await self._stack.aclose()
             self._tg = None
 
-    def begin(self, request: dict) -> Execution:
-        """Start executing a planned request; returns at once."""
+    def begin(self, request: dict, execution_id: str | None = None) -> Execution:
+        """Start executing a planned request (as ``execution_id``, default a new id);
+        returns at once."""
         assert self._tg is not None, "the runner is not started"
-        ex = Execution(id=uuid.uuid4().hex, request=request["id"], recipe=request["recipe"],
+        ex = Execution(id=execution_id or uuid.uuid4().hex, request=request["id"],
+                       recipe=request["recipe"],
                        schedule=request["schedule"], problem=request["problem"],
                        store=self.store)
         for a in request["schedule"]["assignments"]:

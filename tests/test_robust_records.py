@@ -62,6 +62,28 @@ async def test_a_restart_lists_past_requests_and_executions(seeded_settings):
             request["execution"], r.json()["execution"]]
 
 
+@pytest.mark.anyio
+async def test_a_request_kept_but_whose_execution_never_began_shows_interrupted(
+        seeded_settings):
+    from server.records import RECORDS_FILE
+
+    settings = seeded_settings.model_copy(update={"execution_time_scale": 3000})
+    async for client in _client(create_app(settings)):
+        r = await client.post(f"/services/{SERVICE}/requests", json={}, headers=AUTH)
+        request = r.json()
+        await wait_until_ended(client, request["execution"])
+    # As a kill -9 between keeping a request and beginning its execution leaves it (the
+    # request is kept first): the request, and no execution of that id.
+    store = RecordStore(settings.data_dir / RECORDS_FILE)
+    store.put("request", "r2", {**request, "id": "r2", "execution": "never-began"})
+    store.close()
+    async for client in _client(create_app(settings)):
+        assert (await client.get("/requests/r2")).json()["status"] == "interrupted"
+        assert (await client.get(f"/requests/{request['id']}")).json()["status"] == "succeeded"
+        assert [e["id"] for e in (await client.get("/executions")).json()] == [
+            request["execution"]]
+
+
 RULE = "groceries_on_table"
 
 

@@ -107,10 +107,13 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
             raise ApiError(409, f"The knowledge base does not make a plannable problem: {exc}",
                            errors=[{"loc": ["problem", *e["loc"]], "msg": e["msg"]}
                                    for e in exc.errors], kind="not-plannable") from None
-        execution = runner.begin(record)
-    record.update(status="executing", execution=execution.id)
-    app.state.requests[record["id"]] = record
-    app.state.records.put("request", record["id"], record)  # kept across restarts
+        # The request is kept (across restarts) before its execution begins: a crash in
+        # between leaves a request whose execution never began (shown "interrupted"), not
+        # an execution without its request.
+        record.update(status="executing", execution=uuid.uuid4().hex)
+        app.state.requests[record["id"]] = record
+        app.state.records.put("request", record["id"], record)
+        runner.begin(record, execution_id=record["execution"])
     return record
 
 
@@ -132,6 +135,8 @@ async def get_request(request: Request, id: str = Path()) -> dict:
                        errors=[{"loc": ["path", "id"], "msg": "unknown request"}], kind="not-found")
     # A request's status follows its execution's once that has ended (derived, never stale).
     execution = request.app.state.executions.executions.get(record.get("execution", ""))
+    if execution is None and record.get("execution"):
+        return {**record, "status": "interrupted"}  # the service stopped before it began
     if execution is not None and execution.status in TERMINAL:
         return {**record, "status": execution.status}
     return record
