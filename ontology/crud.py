@@ -16,7 +16,7 @@ from rdflib.namespace import OWL, RDF, RDFS, XSD
 
 from . import terms
 from .errors import KnowledgeError
-from .vocab import CASSIA, INSTANCES_GRAPH, ONTOLOGY_GRAPH, SPARQL_PREFIXES
+from .vocab import CASSIA, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH, SPARQL_PREFIXES
 
 # field -> (predicate, value type). Types: str, float, int, bool, cap (capability class),
 # ref:<Root> (an individual of that class), list:<type>, vec3:<p1,p2,p3>.
@@ -228,7 +228,6 @@ def create(kb, kind: str, data: Mapping) -> dict:
         _, triples = build(kb, kind, data)
         kb.add_triples(triples, graph=_graph(kind))
         record = get(kb, kind, data["id"])
-    kb.stale = True
     return record
 
 
@@ -243,7 +242,6 @@ def update(kb, kind: str, ident: str, changes: Mapping) -> dict:
         _, triples = build(kb, kind, merged)
         kb.add_triples(triples, graph=_graph(kind), remove=_removals(kb, kind, ident))
         record = get(kb, kind, ident)
-    kb.stale = True
     return record
 
 
@@ -251,8 +249,12 @@ def delete(kb, kind: str, ident: str) -> None:
     """Delete a record, its recipe tasks and every triple that refers to it."""
     with kb._write():  # what to remove is read under the write locks, like update's
         get(kb, kind, ident)
-        kb.add_triples([], graph=_graph(kind), remove=_removals(kb, kind, ident, refs=True))
-    kb.stale = True
+        removals = _removals(kb, kind, ident, refs=True)
+        kb.add_triples([], graph=_graph(kind), remove=removals)
+        # What the reasoner inferred about the record goes with it: its inferred types would
+        # otherwise keep it "existing" until the next run for the reads that do not wait for
+        # one (a create of the same id right after the delete was refused as a duplicate).
+        kb.add_triples([], graph=INFERRED_GRAPH, remove=removals)
 
 
 def users(kb, kind: str, ident: str, limit: int = 5) -> list[str]:

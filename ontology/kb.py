@@ -6,6 +6,11 @@ an inter-process file lock: it lands whole or not at all and is committed before
 ``kill -9`` mid-write leaves the old state (SQLite's rollback journal) and a new process opening
 the file sees every committed write. Reads take the same process lock, so they never see a
 half-applied write of this process; other processes only ever see committed data.
+
+Inference: the inferred graph is rebuilt from the asserted graphs by :meth:`reason`; the store
+counts asserted revisions (:mod:`ontology.revision`) so it knows whether that graph is
+:attr:`stale`. With :meth:`auto_reason` (the service) writes schedule the rebuild and reads that
+see the inferred graph wait for it (:mod:`ontology.autoreason`).
 """
 from __future__ import annotations
 
@@ -15,15 +20,21 @@ import threading
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import owlready2
 import rdflib
 from rdflib.query import Result
 
+from . import revision
 from . import sparql as _sparql
 from .errors import KnowledgeError
+from .revision import Revisions
 from .store import QuadStore
 from .vocab import GRAPHS, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH
+
+if TYPE_CHECKING:
+    from .autoreason import AutoReasoner
 
 ONTOLOGY_FILE = Path(__file__).with_name("cassia.ttl")
 REASONERS = ("auto", "hermit", "owlrl")
@@ -31,6 +42,8 @@ REASONERS = ("auto", "hermit", "owlrl")
 
 # The store's SQLite file inside a data directory (the service and `cassia kb` share it).
 STORE_FILE = "kb.sqlite3"
+# The graphs the reasoner reads: a write to one of them makes the inferred graph stale.
+ASSERTED_GRAPHS = (ONTOLOGY_GRAPH, INSTANCES_GRAPH)
 
 
 class KnowledgeBase:
@@ -48,7 +61,11 @@ class KnowledgeBase:
         self._graph_cs: dict[str, int] = {}
         self._closed = False
         self._depth = 0
-        self.stale = False  # static facts changed since the last reasoning run
+        self._writer: int | None = None  # the thread in the write transaction, if any
+        self._revisions_changed = False  # in the current write transaction
+        self._asserted_written = False  # in the current write transaction
+        self._revisions = Revisions(0, 0, None)  # as last read or committed by this process
+        self.auto_reasoner: AutoReasoner | None = None  # see auto_reason()
 
     # ---- lifecycle ----
     @classmethod
@@ -73,6 +90,10 @@ class KnowledgeBase:
         world.graph.db.commit()
         kb = cls(world, filename, reasoner)
         kb._load_graph_ids()
+        if not revision.exists(kb._db):
+            with kb._write():
+                revision.create(kb._db)
+        kb.revisions()
         if kb._needs_init(seed):
             # Re-checked under the write lock: two processes opening a new file at once
             # must not both load the ontology or seed the kitchen.
@@ -98,6 +119,9 @@ class KnowledgeBase:
         return kb
 
     def close(self) -> None:
+        auto, self.auto_reasoner = self.auto_reasoner, None
+        if auto is not None:  # first: its run needs the store open
+            auto.stop()
         with self._lock:
             if self._closed:
                 return
@@ -179,18 +203,38 @@ class KnowledgeBase:
             if self._lock_file:
                 fcntl.flock(self._lock_file, fcntl.LOCK_EX)
             self._depth = 1
+            self._writer = threading.get_ident()
+            self._revisions_changed = self._asserted_written = wrote_asserted = False
             try:
                 if self._db.in_transaction:  # e.g. owlready2 left one open: start clean
                     self._db.commit()
                 yield
                 self._db.commit()
+                if self._revisions_changed:
+                    self._revisions = revision.read(self._db)
+                wrote_asserted = self._asserted_written
             except BaseException:
                 self._db.rollback()
                 raise
             finally:
                 self._depth = 0
+                self._writer = None
                 if self._lock_file:
                     fcntl.flock(self._lock_file, fcntl.LOCK_UN)
+        auto = self.auto_reasoner
+        if wrote_asserted and auto is not None:  # outside the locks: it only schedules a run
+            auto.written()
+
+    def _asserted_changed(self) -> None:
+        """Inside a write transaction: the asserted graphs changed (the inferred graph is stale
+        from this transaction's commit on)."""
+        revision.bump(self._db)
+        self._revisions_changed = self._asserted_written = True
+
+    def _mark_reasoned(self, asserted: int) -> None:
+        """Inside the reasoning transaction: the inferred graph now follows from ``asserted``."""
+        revision.mark_reasoned(self._db, asserted)
+        self._revisions_changed = True
 
     @contextmanager
     def _read(self) -> Iterator[None]:
@@ -205,10 +249,13 @@ class KnowledgeBase:
     # ---- SPARQL ----
     def query(self, sparql: str, *, default_graph_uris: Sequence[str] = (),
               named_graph_uris: Sequence[str] = (), timeout_s: float | None = None,
-              init_bindings: Mapping[str, rdflib.term.Node] | None = None) -> Result:
+              init_bindings: Mapping[str, rdflib.term.Node] | None = None,
+              await_inference: bool = True) -> Result:
         """Run a SPARQL 1.1 SELECT/ASK/CONSTRUCT/DESCRIBE. With neither graph list the default
         graph is the union of all graphs. ``init_bindings`` pre-binds variables (the safe way
-        to pass parameters). A heavy query is stopped by ``timeout_s`` (QueryTimeout)."""
+        to pass parameters). A heavy query is stopped by ``timeout_s`` (QueryTimeout). A query
+        that sees the inferred graph first waits for it to be fresh (:meth:`wait_fresh`),
+        unless ``await_inference`` is False (the caller waited already)."""
         if not isinstance(sparql, str):
             raise KnowledgeError("sparql must be a string", term="sparql")
         parsed = _sparql.parse_query(sparql)
@@ -220,6 +267,8 @@ class KnowledgeBase:
             default, named = from_default, from_named  # as SPARQL: unnamed parts are empty
         else:
             default = named = None
+        if await_inference and (self._sees_inferred(default) or self._sees_inferred(named)):
+            self.wait_fresh()
         with self._read():
             store = self._store(default, named)
             native = self._world if default is None and named is None else None
@@ -247,11 +296,14 @@ class KnowledgeBase:
         parsed = _sparql.parse_update(sparql, slow_max_chars=slow_max_chars)
         _sparql.check_update(parsed, using_graph_uris)
         bindings = {rdflib.Variable(k): v for k, v in (init_bindings or {}).items()}
+        if _sparql.reads_store(parsed):  # its WHERE may match inferred triples
+            self.wait_fresh()
         with self._write():
             store = self._store()
             with _sparql.deadline_guard(store, self._db, timeout_s):
                 _sparql.run_update(store, parsed, bindings)
-        self.stale = True  # an update may touch static facts: reason() when convenient
+            if store.touched & set(self._cs(ASSERTED_GRAPHS)):
+                self._asserted_changed()
 
     def add_triples(self, triples: Sequence[tuple], graph: str = INSTANCES_GRAPH,
                     remove: Sequence[tuple] = ()) -> None:
@@ -264,8 +316,8 @@ class KnowledgeBase:
                 store.remove(t, ctx)
             for t in triples:
                 store.add(t, ctx)
-        if graph in (ONTOLOGY_GRAPH, INSTANCES_GRAPH) and (triples or remove):
-            self.stale = True
+            if graph in ASSERTED_GRAPHS and (triples or remove):
+                self._asserted_changed()
 
     def load_ontology(self, source: str | os.PathLike, *, format: str | None = None,
                       graph: str = ONTOLOGY_GRAPH) -> int:
@@ -297,6 +349,59 @@ class KnowledgeBase:
     def refresh(self) -> str | None:
         """Reason only if static facts changed since the last run; returns which ran."""
         return self.reason() if self.stale or self.reasoner_used is None else None
+
+    @property
+    def stale(self) -> bool:
+        """Whether the asserted graphs changed since the inferred graph was built (as the store
+        says: writes of other processes and of earlier, killed ones count)."""
+        return not self.revisions().fresh
+
+    def revisions(self) -> Revisions:
+        """The store's revision counters, read now (see :mod:`ontology.revision`)."""
+        with self._read():
+            self._revisions = revision.read(self._db)
+        return self._revisions
+
+    @property
+    def last_revisions(self) -> Revisions:
+        """The counters as this process last read or committed them (no lock, no I/O)."""
+        return self._revisions
+
+    def auto_reason(self, *, delay_s: float = 0.5, max_delay_s: float = 10.0,
+                    wait_s: float = 60.0) -> "AutoReasoner":
+        """Keep the inferred graph fresh from now until :meth:`close`: writes schedule a
+        reasoning run, reads that see the inferred graph wait for it (see
+        :class:`ontology.autoreason.AutoReasoner` for the arguments)."""
+        from .autoreason import AutoReasoner
+        if self.auto_reasoner is None:
+            self.auto_reasoner = AutoReasoner(self, delay_s=delay_s, max_delay_s=max_delay_s,
+                                              wait_s=wait_s)
+            self.auto_reasoner.start()
+        return self.auto_reasoner
+
+    def wait_fresh(self) -> None:
+        """Before a read that sees the inferred graph: with :meth:`auto_reason` on, wait until
+        it was rebuilt over every committed write (or the run failed, or ``wait_s`` passed).
+        Not inside a write transaction: its reads see its own state, and no run can start
+        before it commits (the write's own validation must not force a run per write)."""
+        auto = self.auto_reasoner
+        if auto is not None and self._writer != threading.get_ident():
+            auto.wait_fresh()
+
+    @staticmethod
+    def _sees_inferred(graphs: Sequence[str] | None) -> bool:
+        return graphs is None or any(str(g).rstrip("#") == INFERRED_GRAPH for g in graphs)
+
+    def inference_status(self) -> dict:
+        """Whether the inferred graph is fresh, who built it when, and the automatic
+        reasoning's state, without waiting for any lock (for health checks)."""
+        revs, auto = self._revisions, self.auto_reasoner
+        status = {"fresh": revs.fresh, "revision": revs.asserted,
+                  "inferred_revision": revs.inferred, "reasoner": self.reasoner_used,
+                  "reasoned_at": revs.reasoned_at, "automatic": auto is not None}
+        status.update(auto.status() if auto is not None else
+                      {"pending": False, "runs": 0, "last_error": None})
+        return status
 
     def clear_inferred(self) -> None:
         with self._write():

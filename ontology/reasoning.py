@@ -31,7 +31,11 @@ def run_reasoner(kb, reasoner: str) -> str:
     if reasoner == "hermit" and not java_available():
         raise KnowledgeError("HermiT needs java on PATH", term="hermit")
     graph = URIRef(INFERRED_GRAPH)
-    with kb._write():  # the rebuilt graph and the note of who built it land together
+    # The rebuilt graph, the note of who built it and of which asserted revision land together.
+    with kb._write():
+        # Read first: a write after this point (even one in this transaction) is not in the
+        # result, and it leaves the store stale.
+        asserted = kb.revisions().asserted
         if reasoner == "hermit":
             _hermit(kb)
         else:
@@ -39,7 +43,7 @@ def run_reasoner(kb, reasoner: str) -> str:
         _drop_punned_types(kb)
         kb.add_triples([(graph, CASSIA.producedBy, Literal(reasoner))], graph=INFERRED_GRAPH,
                        remove=[(graph, CASSIA.producedBy, None)])
-    kb.stale = False
+        kb._mark_reasoned(asserted)
     return reasoner
 
 

@@ -161,6 +161,15 @@ def check_update(update: Update, using_graph_uris: Sequence[str] = ()) -> None:
                                  term="USING NAMED")
 
 
+# Update operations that read nothing from the store (no WHERE to match).
+_WRITE_ONLY_OPERATIONS = frozenset({"InsertData", "DeleteData", "Clear", "Drop", "Create"})
+
+
+def reads_store(update: Update) -> bool:
+    """Whether an update reads the store (a WHERE, or ADD/MOVE/COPY of a graph)."""
+    return any(op.name not in _WRITE_ONLY_OPERATIONS for op in update.algebra)
+
+
 def _looks_like_update(text: str) -> bool:
     words = {w.upper() for w in text.replace("{", " ").split()}
     return bool(words & {"INSERT", "DELETE", "LOAD", "CLEAR", "DROP", "CREATE"}) and not (
@@ -336,7 +345,9 @@ def select(kb, text: str, **bindings) -> list[tuple]:
     """Rows (tuples of rdflib terms) of a named query, run under the read lock.
 
     owlready2's compiled SQL when it can (fast: one statement, recursive CTE for ``*``
-    paths; bound IRIs passed as storid parameters), else rdflib's engine; same answers."""
+    paths; bound IRIs passed as storid parameters), else rdflib's engine; same answers.
+    It reads every graph, the inferred one too: first :meth:`KnowledgeBase.wait_fresh`."""
+    kb.wait_fresh()
     with kb._read():
         store = kb._store()
         names = list(bindings)
@@ -384,6 +395,7 @@ class deadline_guard:
         return False
 
 
-__all__ = ["parse_query", "parse_update", "parse_update_slow", "split_dataset", "check_update", "run_query",
+__all__ = ["parse_query", "parse_update", "parse_update_slow", "split_dataset", "check_update",
+           "reads_store", "run_query",
            "run_update", "deadline_guard", "select", "native_rows", "native_result",
            "PARSE_LOCK"]

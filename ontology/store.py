@@ -9,7 +9,9 @@ storid or ``"@lang"``. This store maps rdflib terms to those rows directly, so r
 A store instance is a *view*: ``default_cs`` are the graphs whose merge is the default graph
 (SPARQL protocol ``default-graph-uri``) and ``named_cs`` the graphs ``GRAPH ?g`` ranges over
 (``named-graph-uri``). ``deadline`` (a ``time.monotonic()`` value) bounds every ``triples()``
-scan: a heavy query raises :class:`QueryTimeout` instead of running on.
+scan: a heavy query raises :class:`QueryTimeout` instead of running on. ``touched`` collects
+the graphs a write through the view may have changed (so the knowledge base knows whether an
+update touched asserted facts, which the inferred graph depends on).
 """
 from __future__ import annotations
 
@@ -62,6 +64,7 @@ class QuadStore(Store):
         self.deadline = deadline
         self._bnodes: dict[str, int] = {}
         self._ns: dict[str, URIRef] = {}
+        self.touched: set[int] = set()  # graphs added to or removed from (maybe), by c
 
     # ---- term mapping ----
     def storid(self, iri: str, create: bool = False) -> int | None:
@@ -172,6 +175,7 @@ class QuadStore(Store):
         c = self._write_c_for(graph)
         # keep owlready2's own "<graph> a owl:Ontology" row, which it re-creates on open
         me = self.storid(self.c_to_iri[c]) or 0
+        self.touched.add(c)
         self.execute("DELETE FROM objs WHERE c=? AND s!=?", (c, me))
         self.execute("DELETE FROM datas WHERE c=? AND s!=?", (c, me))
 
@@ -266,6 +270,7 @@ class QuadStore(Store):
 
     def add(self, triple, context, quoted: bool = False) -> None:
         c = self._write_c_for(context)
+        self.touched.add(c)
         s, p, o = triple
         if isinstance(s, Literal):
             raise KnowledgeError(f"a literal cannot be a subject: {s!r}", term=str(s))
@@ -279,6 +284,7 @@ class QuadStore(Store):
 
     def remove(self, triple, context=None) -> None:
         cs = self._cs_for(context) if context is not None else tuple(self.c_to_iri)
+        self.touched.update(cs)
         resolved = self._resolve(triple) if cs else False
         if resolved is False:
             return

@@ -2,7 +2,9 @@
 
 The knowledge base is opened once in the app's lifespan and kept on ``app.state.kb``; routes
 get it through :func:`get_kb`. Its calls block (rdflib, owlready2), so routes run them with
-:func:`run_blocking`, off the event loop.
+:func:`run_blocking`, off the event loop. With ``CASSIA_REASONING=auto`` it keeps its inferred
+graph fresh by itself (:mod:`ontology.autoreason`): every read that sees that graph waits for
+the rebuild after a write, so REST reads, planning and SPARQL queries see a write's entailments.
 """
 from __future__ import annotations
 
@@ -29,8 +31,14 @@ class KnowledgeBaseLike(Protocol):
 
     reasoner_used: str | None
 
+    def transaction(self) -> Any: ...
+
+    def wait_fresh(self) -> None: ...
+
+    def inference_status(self) -> dict[str, Any]: ...
+
     def query(self, sparql: str, *, default_graph_uris: Any = (), named_graph_uris: Any = (),
-              timeout_s: float | None = None) -> Any: ...
+              timeout_s: float | None = None, await_inference: bool = True) -> Any: ...
 
     def update(self, sparql: str, *, timeout_s: float | None = None,
                slow_max_chars: int | None = None) -> None: ...
@@ -43,7 +51,12 @@ def open_knowledge_base(settings: Settings) -> KnowledgeBaseLike:
     from ontology import KnowledgeBase
 
     settings.data_dir.mkdir(parents=True, exist_ok=True)
-    return KnowledgeBase.open(settings.data_dir / KB_FILE, seed=True)
+    kb = KnowledgeBase.open(settings.data_dir / KB_FILE, seed=True)
+    if settings.reasoning == "auto":
+        kb.auto_reason(delay_s=settings.reasoning_delay_s,
+                       max_delay_s=settings.reasoning_max_delay_s,
+                       wait_s=settings.reasoning_wait_s)
+    return kb
 
 
 def get_kb(request: Request) -> KnowledgeBaseLike:

@@ -9,7 +9,7 @@ object some capable robots cannot hold gets a task-specific capability
 recipe's capability and who was left out, and why.
 
 Cost: O(A·C) capability-ancestor lookups for A actors with C capabilities each, plus one read
-per record; no reasoning.
+per record (reads wait for a pending reasoning run: :mod:`ontology.autoreason`).
 """
 from __future__ import annotations
 

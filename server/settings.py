@@ -33,6 +33,20 @@ class Settings(BaseSettings):
         16 * 1024 * 1024, gt=0,
         description="Longer INSERT DATA / DELETE DATA updates get 413 (also bounded by "
                     "max_body_bytes); other updates and queries keep sparql_max_chars.")
+    # Writes make the inferred graph stale; with "auto" the service rebuilds it in the
+    # background (debounced) and reads that see it wait for the rebuild (read-your-writes).
+    reasoning: Literal["auto", "off"] = Field(
+        "auto", description="auto: re-reason after writes of static facts, and let reads that "
+                            "see the inferred graph wait for it; off: reason only when the "
+                            "knowledge base is first seeded.")
+    reasoning_delay_s: float = Field(
+        0.5, ge=0, description="Quiet time after the last write before re-reasoning, so a "
+                               "burst of writes costs one run (a read starts it at once).")
+    reasoning_max_delay_s: float = Field(
+        10.0, ge=0, description="Longest a write waits for its run while writes keep coming.")
+    reasoning_wait_s: float = Field(
+        60.0, ge=0, description="Longest a read waits for the inferred graph to be rebuilt "
+                                "before answering on the last one.")
     execution_time_scale: float = Field(
         1.0, gt=0, description="Simulated seconds per wall second when executing schedules.")
     executor: Literal["auto", "replay", "pybullet"] = Field(

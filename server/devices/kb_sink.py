@@ -14,7 +14,8 @@
   the actor at once.
 
 Every write is validated by the knowledge base first; a ``KnowledgeError`` (unknown class,
-unknown capability) becomes ``DeviceMessageError`` and nothing is written.
+unknown capability) becomes ``DeviceMessageError`` and nothing is written (an announcement is
+one transaction).
 """
 from __future__ import annotations
 
@@ -47,30 +48,33 @@ class KnowledgeBaseSink:
     def on_announce(self, announcement: DeviceAnnouncement, at: float) -> None:
         a, kb = announcement, self.kb
         try:
-            klass = terms.cls(a.device_type)
-            if not terms.is_subclass(kb, klass, CASSIA.Actor):
-                raise DeviceMessageError(f"device {a.device_id!r}: {a.device_type!r} is not an actor class of the ontology")
-            kind = "device" if terms.is_subclass(kb, klass, CASSIA.Device) else "actor"
-            record: dict = {"type": a.device_type, "capabilities": list(a.capabilities)}
-            if a.name:
-                record["label"] = a.name
-            record.update({PARAMETERS[k]: float(v) for k, v in a.parameters.items() if k in PARAMETERS})
-            if all(k in a.parameters for k in "xyz"):
-                record["base"] = [float(a.parameters[k]) for k in "xyz"]
-            if any(p.name == DOOR for p in a.properties):
-                record["has_door"] = True
-            if crud.exists(kb, "actor", a.device_id):
-                current = crud.get(kb, "actor", a.device_id)
-                record["capabilities"] = sorted(set(current.get("capabilities", [])) | set(a.capabilities))
-                crud.update(kb, kind, a.device_id, record)
-            else:
-                crud.create(kb, kind, {"id": a.device_id, **record})
-            if self.environment is not None:
-                env = crud.get(kb, "environment", self.environment)
-                if a.device_id not in env.get("members", []):
-                    crud.update(kb, "environment", self.environment,
-                                {"members": [*env.get("members", []), a.device_id]})
-            state.record_event(kb, a.device_id, "availability", True, at=_when(at))
+            # One transaction: the actor, its membership and its availability land together,
+            # and the checks inside do not wait for the reasoner (a run per device otherwise).
+            with kb.transaction():
+                klass = terms.cls(a.device_type)
+                if not terms.is_subclass(kb, klass, CASSIA.Actor):
+                    raise DeviceMessageError(f"device {a.device_id!r}: {a.device_type!r} is not an actor class of the ontology")
+                kind = "device" if terms.is_subclass(kb, klass, CASSIA.Device) else "actor"
+                record: dict = {"type": a.device_type, "capabilities": list(a.capabilities)}
+                if a.name:
+                    record["label"] = a.name
+                record.update({PARAMETERS[k]: float(v) for k, v in a.parameters.items() if k in PARAMETERS})
+                if all(k in a.parameters for k in "xyz"):
+                    record["base"] = [float(a.parameters[k]) for k in "xyz"]
+                if any(p.name == DOOR for p in a.properties):
+                    record["has_door"] = True
+                if crud.exists(kb, "actor", a.device_id):
+                    current = crud.get(kb, "actor", a.device_id)
+                    record["capabilities"] = sorted(set(current.get("capabilities", [])) | set(a.capabilities))
+                    crud.update(kb, kind, a.device_id, record)
+                else:
+                    crud.create(kb, kind, {"id": a.device_id, **record})
+                if self.environment is not None:
+                    env = crud.get(kb, "environment", self.environment)
+                    if a.device_id not in env.get("members", []):
+                        crud.update(kb, "environment", self.environment,
+                                    {"members": [*env.get("members", []), a.device_id]})
+                state.record_event(kb, a.device_id, "availability", True, at=_when(at))
         except KnowledgeError as exc:
             raise DeviceMessageError(f"device {a.device_id!r}: {exc}") from None
         self._is_device[a.device_id] = kind == "device"

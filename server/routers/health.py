@@ -1,4 +1,6 @@
-"""``/health``: liveness for the compose healthcheck, and which reasoner ran."""
+"""``/health``: liveness for the compose healthcheck, which reasoner ran, and whether the
+inferred graph is fresh. It never waits for the knowledge base's lock (a reasoning run holds it
+for a second or so): the inference state comes from what this process last saw."""
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
@@ -19,4 +21,6 @@ except PackageNotFoundError:  # running from a source tree that was never instal
 
 @router.get("/health", response_model=Health, summary="Service health")
 async def health(kb: Any = Depends(get_kb)) -> Health:
-    return Health(status="ok", reasoner=getattr(kb, "reasoner_used", None), version=_VERSION)
+    status = getattr(kb, "inference_status", None)
+    return Health(status="ok", reasoner=getattr(kb, "reasoner_used", None), version=_VERSION,
+                  inference=status() if status is not None else None)

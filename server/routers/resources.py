@@ -5,6 +5,11 @@ bearer token; every knowledge-base call runs off the event loop.
 Status codes: 201 created, 204 deleted, 404 unknown id, 409 id taken, 422 invalid field
 (pydantic, or the knowledge base's :class:`KnowledgeError` naming the term).
 
+A write's checks (exists? name taken? in use?), the write and the record it answers run in
+one transaction: no other write can slip between check and write, and reads inside a write
+transaction do not wait for the reasoner (:meth:`ontology.KnowledgeBase.wait_fresh`), so a
+burst of writes is not one reasoning run per write. Reads wait for it: read-your-writes.
+
 No ``from __future__ import annotations`` here: FastAPI must see the body classes the
 factory closes over, not their names.
 """
@@ -45,11 +50,15 @@ def knowledge_422(exc: KnowledgeError, fields: set[str]) -> ApiError:
     return ApiError(422, str(exc), errors=[{"loc": loc, "msg": str(exc)}], kind="validation")
 
 
-async def _exists(kb: Any, kind: str, ident: str) -> bool:
+def _exists_now(kb: Any, kind: str, ident: str) -> bool:
     try:
-        return await run_blocking(crud.exists, kb, kind, ident)
+        return crud.exists(kb, kind, ident)
     except KnowledgeError:  # not even a well-formed id: nothing can have it
         return False
+
+
+async def _exists(kb: Any, kind: str, ident: str) -> bool:
+    return await run_blocking(_exists_now, kb, kind, ident)
 
 
 def _not_found(kind: str, ident: str) -> ApiError:
@@ -65,8 +74,11 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
     fields = set(create.model_fields)
     write = [Depends(require_write_token)]
 
+    def shaped_now(kb: Any, record: dict) -> dict:
+        return extra(kb, record) if extra else record
+
     async def shaped(kb: Any, record: dict) -> dict:
-        return await run_blocking(extra, kb, record) if extra else record
+        return await run_blocking(shaped_now, kb, record)
 
     @router.get("", response_model=list[out], summary=f"List {plural}")
     async def list_all(kb: Any = Depends(get_kb)) -> list[dict]:
@@ -83,43 +95,53 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
     async def create_one(body: create, response: Response,  # type: ignore[valid-type]
                          kb: Any = Depends(get_kb)) -> dict:
         data = body.model_dump(exclude_none=True)
-        if await _exists(kb, kind, data["id"]):
-            raise ApiError(409, f"A {kind} {data['id']!r} already exists.",
-                           errors=[{"loc": ["body", "id"], "msg": "already exists"}],
-                           kind="conflict")
-        if await run_blocking(crud.name_taken, kb, kind, data["id"]):
-            raise ApiError(409, f"{data['id']!r} is already the name of something else in the "
-                           f"knowledge base (not a {kind}).", kind="conflict",
-                           errors=[{"loc": ["body", "id"], "msg": "name already used"}])
+
+        def write() -> dict:
+            with kb.transaction():
+                if _exists_now(kb, kind, data["id"]):
+                    raise ApiError(409, f"A {kind} {data['id']!r} already exists.",
+                                   errors=[{"loc": ["body", "id"], "msg": "already exists"}],
+                                   kind="conflict")
+                if crud.name_taken(kb, kind, data["id"]):
+                    raise ApiError(409, f"{data['id']!r} is already the name of something else "
+                                   f"in the knowledge base (not a {kind}).", kind="conflict",
+                                   errors=[{"loc": ["body", "id"], "msg": "name already used"}])
+                return shaped_now(kb, crud.create(kb, kind, data))
         try:
-            record = await run_blocking(crud.create, kb, kind, data)
+            record = await run_blocking(write)
         except KnowledgeError as exc:
             raise knowledge_422(exc, fields) from None
         response.headers["Location"] = f"/{plural}/{data['id']}"
-        return await shaped(kb, record)
+        return record
 
     @router.patch("/{id}", response_model=out, dependencies=write,
                   summary=f"Change fields of a {kind}")
     async def update_one(body: update, id: str = Path(),  # type: ignore[valid-type]
                          kb: Any = Depends(get_kb)) -> dict:
-        if not await _exists(kb, kind, id):
-            raise _not_found(kind, id)
+        changes = body.model_dump(exclude_unset=True)
+
+        def write() -> dict:
+            with kb.transaction():
+                if not _exists_now(kb, kind, id):
+                    raise _not_found(kind, id)
+                return shaped_now(kb, crud.update(kb, kind, id, changes))
         try:
-            record = await run_blocking(crud.update, kb, kind, id,
-                                        body.model_dump(exclude_unset=True))
+            return await run_blocking(write)
         except KnowledgeError as exc:
             raise knowledge_422(exc, fields) from None
-        return await shaped(kb, record)
 
     @router.delete("/{id}", status_code=204, dependencies=write, summary=f"Delete a {kind}")
     async def delete_one(id: str = Path(), kb: Any = Depends(get_kb)) -> Response:
-        if not await _exists(kb, kind, id):
-            raise _not_found(kind, id)
-        if users := await run_blocking(crud.users, kb, kind, id):
-            raise ApiError(409, f"The {kind} {id!r} is in use (by {', '.join(users)}); "
-                           "delete or change those first.", kind="conflict",
-                           errors=[{"loc": ["path", "id"], "msg": "in use"}])
-        await run_blocking(crud.delete, kb, kind, id)
+        def write() -> None:
+            with kb.transaction():
+                if not _exists_now(kb, kind, id):
+                    raise _not_found(kind, id)
+                if users := crud.users(kb, kind, id):
+                    raise ApiError(409, f"The {kind} {id!r} is in use (by {', '.join(users)}); "
+                                   "delete or change those first.", kind="conflict",
+                                   errors=[{"loc": ["path", "id"], "msg": "in use"}])
+                crud.delete(kb, kind, id)
+        await run_blocking(write)
         return Response(status_code=204)
 
     return router

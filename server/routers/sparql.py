@@ -4,6 +4,9 @@ Queries are open and answered in the format negotiated from ``Accept``; updates 
 bearer token. Every call to the knowledge base runs in a worker thread; a query that runs past
 ``sparql_timeout_s`` is answered 503 and its thread abandoned, so a heavy query can stall
 neither the event loop nor, thanks to a small separate thread limiter, other requests' threads.
+A query first waits for the inferred graph to be rebuilt over the writes acknowledged before it
+(read-your-writes; :meth:`ontology.KnowledgeBase.wait_fresh`), outside its time limit: that
+wait is the reasoner's work, not the query's.
 """
 from __future__ import annotations
 
@@ -21,7 +24,8 @@ from server import sparql
 from server.auth import check_write_token
 from server.deps import get_kb, get_settings
 from server.errors import ApiError
-from server.knowledge import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
+from server.knowledge import (KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge,
+                              run_blocking)
 from server.negotiation import choose
 from server.settings import Settings
 
@@ -134,13 +138,16 @@ async def _answer_query(request: Request, op: sparql.Operation, kb: Any,
     def work() -> tuple[bytes, str] | None:
         result = kb.query(op.text, default_graph_uris=op.uris("default-graph-uri"),
                           named_graph_uris=op.uris("named-graph-uri"),
-                          timeout_s=settings.sparql_timeout_s)
+                          timeout_s=settings.sparql_timeout_s, await_inference=False)
         offer = choose(accept, sparql.offers_for(result.type))
         if offer is None:
             return None
         # Serializing evaluates rdflib's lazy results: it belongs under the same time limit.
         return sparql.serialize_result(result, offer), offer.content_type
 
+    # Every write acknowledged before this request is reasoned over once this returns (or
+    # the run failed, or took longer than reasoning_wait_s: then the last inferred graph).
+    await run_blocking(kb.wait_fresh)
     try:
         with _knowledge_errors(op, settings), anyio.fail_after(settings.sparql_timeout_s + GRACE_S):
             answer = await anyio.to_thread.run_sync(
