@@ -1,4 +1,6 @@
 """Reasoning: HermiT through owlready2 when ``java`` is on PATH, else OWL 2 RL with owlrl.
+HermiT's result is closed under the OWL 2 RL rules too, so both give every entailed type
+(``?x a :Robot`` finds the arms and CAPDI either way); HermiT adds what RL cannot derive.
 
 Either way the result lands in the inferred graph only, which is cleared first, so it can
 always be rebuilt from the asserted graphs (ontology + instances). State and history are not
@@ -38,6 +40,9 @@ def run_reasoner(kb, reasoner: str) -> str:
         asserted = kb.revisions().asserted
         if reasoner == "hermit":
             _hermit(kb)
+            # owlready2 keeps only HermiT's most specific new types: without the RL closure
+            # on top, "?x a :Robot" found no robot (only "a :RobotArm" did).
+            _owlrl(kb, over_inferred=True)
         else:
             _owlrl(kb)
         _drop_punned_types(kb)
@@ -88,12 +93,18 @@ def _keep(t) -> bool:
     return not (p == RDF.type and o in (OWL.Thing, RDFS.Resource, RDFS.Class))
 
 
-def _owlrl(kb) -> None:
-    """OWL 2 RL materialization (owlrl.DeductiveClosure, W3C OWL 2 RL rules)."""
+def _owlrl(kb, over_inferred: bool = False) -> None:
+    """OWL 2 RL materialization (owlrl.DeductiveClosure, W3C OWL 2 RL rules) of the asserted
+    graphs, and with ``over_inferred`` of what the inferred graph holds already (HermiT's
+    classification): the inferred graph becomes everything that follows but is not asserted."""
     base = _asserted(kb)
     closed = rdflib.Graph()
     for t in base:
         closed.add(t)
+    if over_inferred:
+        for t in kb.query("CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }",
+                          default_graph_uris=[INFERRED_GRAPH]).graph:
+            closed.add(t)
     owlrl.DeductiveClosure(owlrl.OWLRL_Semantics, axiomatic_triples=False,
                            datatype_axioms=False).expand(closed)
     new = [t for t in closed if t not in base and _keep(t)]

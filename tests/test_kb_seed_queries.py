@@ -49,6 +49,29 @@ def test_hermit_path_rebuilds_the_inferred_graph():
         k.close()
 
 
+ROBOTS_BY_SUPERCLASS = "SELECT ?r WHERE { ?r a <http://cassia.dev/ont#Robot> }"
+ACTORS_BY_DUL = ("SELECT ?a WHERE { ?a a "
+                 "<http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#PhysicalAgent> }")
+
+
+@pytest.mark.parametrize("reasoner", ["owlrl", pytest.param("hermit", marks=pytest.mark.skipif(
+    shutil.which("java") is None, reason="HermiT needs java"))])
+def test_every_entailed_type_is_materialized_by_either_reasoner(reasoner):
+    # The arms are asserted RobotArm, CAPDI MobileManipulator: a query for a superclass must
+    # find them (owlready2 stores only HermiT's most specific new types).
+    k = KnowledgeBase.open(None, seed=True, reasoner=reasoner)
+    try:
+        assert k.reasoner_used == reasoner
+        robots = {str(r[0]).rsplit("#", 1)[-1] for r in k.query(ROBOTS_BY_SUPERCLASS)}
+        assert robots == set(ROBOTS)
+        agents = {str(r[0]).rsplit("#", 1)[-1] for r in k.query(ACTORS_BY_DUL)}
+        assert agents >= set(ROBOTS)
+        assert len(list(k.query("SELECT ?r WHERE { ?r a <http://cassia.dev/ont#RobotArm> }"))) \
+            == sum(r["kind"] == "RobotArm" for r in ROBOTS.values())  # no duplicate rows
+    finally:
+        k.close()
+
+
 def test_pick_and_place_answers_manipulation_and_operation(kb):
     for cap in ("PickAndPlace", "Manipulation", "Operation"):
         assert set(queries.actors_with_capability(kb, cap)) >= {"M0", "M1", "M2", "CAPDI"}
