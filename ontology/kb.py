@@ -261,8 +261,8 @@ class KnowledgeBase:
         parsed = _sparql.parse_query(sparql)
         from_default, from_named, parsed = _sparql.split_dataset(parsed)
         if default_graph_uris or named_graph_uris:  # the protocol's dataset overrides FROM
-            default = list(default_graph_uris) or None
-            named = list(named_graph_uris) or None
+            # as with FROM / FROM NAMED, the part not given is empty (SPARQL 1.1 §13.2)
+            default, named = list(default_graph_uris), list(named_graph_uris)
         elif from_default is not None or from_named is not None:
             default, named = from_default, from_named  # as SPARQL: unnamed parts are empty
         else:

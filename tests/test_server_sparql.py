@@ -153,6 +153,10 @@ async def test_default_and_named_graph_uris(client):
     named = (f"SELECT ?g WHERE {{ GRAPH ?g {{ <{EX}cup> <{EX}colour> ?o }} }}")
     r = await client.get("/sparql", params={"query": named, "named-graph-uri": STATE_GRAPH})
     assert [b["g"]["value"] for b in r.json()["results"]["bindings"]] == [STATE_GRAPH]
+    # The part of the dataset not given is empty (SPARQL 1.1 §13.2), not the whole store.
+    assert await values({"named-graph-uri": STATE_GRAPH}) == []
+    r = await client.get("/sparql", params={"query": named, "default-graph-uri": STATE_GRAPH})
+    assert r.json()["results"]["bindings"] == []
 
 
 async def test_syntax_error_is_400_with_parser_message(client):
