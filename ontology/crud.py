@@ -16,7 +16,8 @@ from rdflib.namespace import OWL, RDF, RDFS, XSD
 
 from . import terms
 from .errors import KnowledgeError
-from .vocab import CASSIA, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH, SPARQL_PREFIXES
+from .vocab import (CASSIA, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH, SPARQL_PREFIXES,
+                    STATE_GRAPH)
 
 # field -> (predicate, value type). Types: str, float, int, bool, cap (capability class),
 # ref:<Root> (an individual of that class), list:<type>, vec3:<p1,p2,p3>.
@@ -255,6 +256,8 @@ def delete(kb, kind: str, ident: str) -> None:
         # otherwise keep it "existing" until the next run for the reads that do not wait for
         # one (a create of the same id right after the delete was refused as a duplicate).
         kb.add_triples([], graph=INFERRED_GRAPH, remove=removals)
+        # Its current state (location, door, availability) goes too; its history stays.
+        kb.add_triples([], graph=STATE_GRAPH, remove=[(_subject(kind, ident), None, None)])
 
 
 def users(kb, kind: str, ident: str, limit: int = 5) -> list[str]:

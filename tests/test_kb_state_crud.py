@@ -91,6 +91,18 @@ def test_crud_round_trip(kb):
         crud.get(kb, "actor", "M3")
 
 
+def test_a_deleted_record_takes_its_current_state_along_and_keeps_its_history(kb):
+    crud.create(kb, "object", {"id": "cup", "type": "GroceryItem", "mass": 0.2})
+    state.record_event(kb, "cup", "location", "table", relation="on")
+    assert state.state(kb)["objects"]["cup"]["surface"] == "table"
+    crud.delete(kb, "object", "cup")
+    assert "cup" not in state.state(kb)["objects"]
+    assert [e["value"] for e in state.history(kb, "cup", "location")] == ["table"]
+    crud.create(kb, "object", {"id": "cup", "type": "GroceryItem", "mass": 0.3})  # again
+    assert crud.get(kb, "object", "cup")["mass"] == 0.3
+    crud.delete(kb, "object", "cup")
+
+
 def test_crud_skill(kb):
     s = crud.create(kb, "skill", {"id": "open_fridge", "capability": "DoorActuation",
                                   "performer": "fridge", "label": "open the fridge"})
