@@ -35,6 +35,7 @@ from rdflib.query import Result
 from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
 from .sparql_data import DataSyntaxError, DataTermError, parse_data_update
 from .store import QuadStore
+from .vocab import GRAPHS
 
 # FROM and USING name graphs of this store: rdflib must never fetch them from the web. With
 # this off, rdflib's USING copies the named graph of the dataset into the WHERE's default graph.
@@ -144,6 +145,7 @@ def check_update(update: Update, using_graph_uris: Sequence[str] = ()) -> None:
     """Refuse update operations that would read from the web (``LOAD``) or that rdflib cannot
     scope here (``USING NAMED``); apply the protocol's ``using-graph-uri`` as ``USING``
     clauses of every ``DELETE/INSERT ... WHERE`` (SPARQL 1.1 Protocol §2.2.3)."""
+    update.algebra[:] = [op for op in update.algebra if _graphs_known(op)]
     for op in update.algebra:
         if op.name == "Load":
             raise KnowledgeError("LOAD is not supported: insert the triples instead",
@@ -159,6 +161,24 @@ def check_update(update: Update, using_graph_uris: Sequence[str] = ()) -> None:
         if any("named" in clause for clause in using):
             raise KnowledgeError("USING NAMED is not supported: use GRAPH in the WHERE clause",
                                  term="USING NAMED")
+
+
+def _graphs_known(op: CompValue) -> bool:
+    """Whether a graph management operation (CLEAR, DROP, ADD, MOVE, COPY) names only graphs of
+    the store; False (skip it) when one is unknown and the operation is SILENT, else
+    KnowledgeError. The store has a fixed set of graphs, so an unknown one does not exist: a
+    COPY from a mistyped IRI used to clear its destination and copy nothing into it."""
+    if op.name in ("Clear", "Drop"):
+        named = [op.graphiri]
+    elif op.name in ("Add", "Move", "Copy"):
+        named = list(op.graph)
+    else:
+        return True
+    unknown = [str(g) for g in named if isinstance(g, URIRef) and str(g) not in GRAPHS]
+    if unknown and not dict.get(op, "silent"):
+        raise KnowledgeError(f"{op.name.upper()}: unknown graph <{unknown[0]}>; the graphs are "
+                             f"{', '.join(GRAPHS)}", term=unknown[0])
+    return not unknown
 
 
 # Update operations that read nothing from the store (no WHERE to match).

@@ -510,3 +510,28 @@ async def test_data_updates_have_their_own_limit(tmp_path):
         assert r.status_code == 204, r.text
         r = await client.get("/sparql", params={"query": f"ASK {{ <{EX}a> ?p ?o }}"})
         assert r.json()["boolean"] is True
+
+
+@pytest.mark.parametrize("operation", [
+    "CLEAR GRAPH <{g}>", "DROP GRAPH <{g}>", "ADD <{g}> TO <{state}>", "MOVE <{g}> TO <{state}>",
+    "COPY <{g}> TO <{state}>", "COPY <{state}> TO <{g}>", "ADD <{state}> TO <{g}>"])
+async def test_graph_operations_on_an_unknown_graph_are_400_and_change_nothing(client, operation):
+    await insert(client, f'<{EX}cup> <{EX}colour> "blue" .', STATE_GRAPH)
+    typo = STATE_GRAPH + "s"  # a mistyped graph IRI
+    update = operation.format(g=typo, state=STATE_GRAPH)
+
+    async def in_state() -> str:
+        count = f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH <{STATE_GRAPH}> {{ ?s ?p ?o }} }}"
+        r = await client.get("/sparql", params={"query": count})
+        return r.json()["results"]["bindings"][0]["n"]["value"]
+
+    before = await in_state()
+    assert before != "0"
+    r = await client.post("/sparql", data={"update": update}, headers=AUTH)
+    assert r.status_code == 400, r.text
+    assert typo in r.json()["detail"]
+    assert await in_state() == before  # a COPY from the mistyped graph used to empty it
+    silent = update.split(" ", 1)[0] + " SILENT " + update.split(" ", 1)[1]
+    r = await client.post("/sparql", data={"update": silent}, headers=AUTH)
+    assert r.status_code == 204, r.text  # SILENT: nothing done, no error
+    assert await in_state() == before
