@@ -56,6 +56,9 @@ class AutoReasoner:
         self._running = False
         self._stopped = False
         self._failed_revision: int | None = None  # the asserted revision the last run failed on
+        # The asserted revision of the last write that may have changed class or property
+        # axioms (see KnowledgeBase.wait_fresh's terminology_only); unknown on start.
+        self.terminology_revision = kb.revisions().asserted
         self.runs = 0  # reasoner runs started by this object
         self.last_error: str | None = None  # of the last run; None once one succeeds
         self._thread = threading.Thread(target=self._loop, name="cassia-reasoner", daemon=True)
@@ -73,9 +76,12 @@ class AutoReasoner:
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join()
 
-    def written(self) -> None:
-        """A write to the asserted graphs was committed: schedule a run."""
+    def written(self, terminology: bool = True, revision: int = 0) -> None:
+        """A write to the asserted graphs was committed (as asserted ``revision``; it may
+        have changed class or property axioms: ``terminology``): schedule a run."""
         now = time.monotonic()
+        if terminology:
+            self.terminology_revision = max(self.terminology_revision, revision)
         with self._cond:
             if self._first_write is None:
                 self._first_write = now

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import owlready2
 import rdflib
+from rdflib.namespace import OWL, RDF, RDFS
 from rdflib.query import Result
 
 from . import revision
@@ -44,6 +45,32 @@ REASONERS = ("auto", "hermit", "owlrl")
 STORE_FILE = "kb.sqlite3"
 # The graphs the reasoner reads: a write to one of them makes the inferred graph stale.
 ASSERTED_GRAPHS = (ONTOLOGY_GRAPH, INSTANCES_GRAPH)
+
+
+# Predicates of class and property axioms: an instances-graph write with one of them (a
+# subclass axiom inserted there, say) may change what the named queries' paths rely on.
+_TERM_PREDICATES = frozenset({
+    RDFS.subClassOf, RDFS.subPropertyOf, RDFS.domain, RDFS.range, OWL.equivalentClass,
+    OWL.equivalentProperty, OWL.inverseOf, OWL.intersectionOf, OWL.unionOf, OWL.onProperty,
+    OWL.someValuesFrom, OWL.allValuesFrom, OWL.hasValue, OWL.sameAs})
+
+
+def _terminological(store: QuadStore, ctx: rdflib.URIRef, triples: Sequence[tuple],
+                    remove: Sequence[tuple]) -> bool:
+    """Whether added or removed triples may be class or property axioms. A removal pattern
+    with a wildcard predicate or object counts when it matches such a triple."""
+    def axiom(p, o) -> bool:
+        return p in _TERM_PREDICATES or (p == RDF.type and isinstance(o, rdflib.URIRef) and (
+            str(o).startswith((str(OWL), str(RDFS)))) and o != OWL.NamedIndividual)
+    if any(axiom(p, o) for _, p, o in triples):
+        return True
+    for s, p, o in remove:
+        if p is not None and o is not None:
+            if axiom(p, o):
+                return True
+        elif any(axiom(tp, to) for (_, tp, to), _ in store.triples((s, p, o), ctx)):
+            return True
+    return False
 
 
 class KnowledgeBase:
@@ -205,6 +232,7 @@ class KnowledgeBase:
             self._depth = 1
             self._writer = threading.get_ident()
             self._revisions_changed = self._asserted_written = wrote_asserted = False
+            self._terms_written = wrote_terms = False
             try:
                 if self._db.in_transaction:  # e.g. owlready2 left one open: start clean
                     self._db.commit()
@@ -212,7 +240,7 @@ class KnowledgeBase:
                 self._db.commit()
                 if self._revisions_changed:
                     self._revisions = revision.read(self._db)
-                wrote_asserted = self._asserted_written
+                wrote_asserted, wrote_terms = self._asserted_written, self._terms_written
             except BaseException:
                 self._db.rollback()
                 raise
@@ -223,13 +251,15 @@ class KnowledgeBase:
                     fcntl.flock(self._lock_file, fcntl.LOCK_UN)
         auto = self.auto_reasoner
         if wrote_asserted and auto is not None:  # outside the locks: it only schedules a run
-            auto.written()
+            auto.written(terminology=wrote_terms, revision=self._revisions.asserted)
 
-    def _asserted_changed(self) -> None:
+    def _asserted_changed(self, terminology: bool = True) -> None:
         """Inside a write transaction: the asserted graphs changed (the inferred graph is stale
-        from this transaction's commit on)."""
+        from this transaction's commit on); ``terminology``: maybe classes or properties (see
+        :meth:`wait_fresh`)."""
         revision.bump(self._db)
         self._revisions_changed = self._asserted_written = True
+        self._terms_written = self._terms_written or terminology
 
     def _mark_reasoned(self, asserted: int) -> None:
         """Inside the reasoning transaction: the inferred graph now follows from ``asserted``."""
@@ -254,8 +284,11 @@ class KnowledgeBase:
         """Run a SPARQL 1.1 SELECT/ASK/CONSTRUCT/DESCRIBE. With neither graph list the default
         graph is the union of all graphs. ``init_bindings`` pre-binds variables (the safe way
         to pass parameters). A heavy query is stopped by ``timeout_s`` (QueryTimeout). A query
-        that sees the inferred graph first waits for it to be fresh (:meth:`wait_fresh`),
-        unless ``await_inference`` is False (the caller waited already)."""
+        that sees the inferred graph first waits until changed class or property axioms are
+        reasoned over (:meth:`wait_fresh` ``terminology_only``: this module's own queries
+        find types through ``rdfs:subClassOf*`` paths), unless ``await_inference`` is False.
+        For every entailment of every write, call :meth:`wait_fresh` first, as the SPARQL
+        endpoint does."""
         if not isinstance(sparql, str):
             raise KnowledgeError("sparql must be a string", term="sparql")
         parsed = _sparql.parse_query(sparql)
@@ -268,7 +301,7 @@ class KnowledgeBase:
         else:
             default = named = None
         if await_inference and (self._sees_inferred(default) or self._sees_inferred(named)):
-            self.wait_fresh()
+            self.wait_fresh(terminology_only=True)
         with self._read():
             store = self._store(default, named)
             native = self._world if default is None and named is None else None
@@ -312,12 +345,16 @@ class KnowledgeBase:
         with self._write():
             store = self._store(write_graph=graph)
             ctx = rdflib.URIRef(graph)
+            asserted = graph in ASSERTED_GRAPHS and bool(triples or remove)
+            # looked up before the removals, which may match axioms through wildcards
+            terms = asserted and (graph == ONTOLOGY_GRAPH or
+                                  _terminological(store, ctx, triples, remove))
             for t in remove:
                 store.remove(t, ctx)
             for t in triples:
                 store.add(t, ctx)
-            if graph in ASSERTED_GRAPHS and (triples or remove):
-                self._asserted_changed()
+            if asserted:
+                self._asserted_changed(terms)
 
     def load_ontology(self, source: str | os.PathLike, *, format: str | None = None,
                       graph: str = ONTOLOGY_GRAPH) -> int:
@@ -379,13 +416,21 @@ class KnowledgeBase:
             self.auto_reasoner.start()
         return self.auto_reasoner
 
-    def wait_fresh(self) -> None:
+    def wait_fresh(self, terminology_only: bool = False) -> None:
         """Before a read that sees the inferred graph: with :meth:`auto_reason` on, wait until
         it was rebuilt over every committed write (or the run failed, or ``wait_s`` passed).
         Not inside a write transaction: its reads see its own state, and no run can start
-        before it commits (the write's own validation must not force a run per write)."""
+        before it commits (the write's own validation must not force a run per write).
+
+        ``terminology_only``: for reads that find types and capabilities through
+        ``rdfs:subClassOf*`` paths themselves (the named queries of REST, offers and
+        planning): they need the reasoner only for what the class and property axioms entail
+        (equivalences, say), so they wait only when a write since the last run may have
+        changed those; a REST create of an object then reads back at once, without a run."""
         auto = self.auto_reasoner
         if auto is not None and self._writer != threading.get_ident():
+            if terminology_only and auto.terminology_revision <= self._revisions.inferred:
+                return
             auto.wait_fresh()
 
     @staticmethod

@@ -366,8 +366,9 @@ def select(kb, text: str, **bindings) -> list[tuple]:
 
     owlready2's compiled SQL when it can (fast: one statement, recursive CTE for ``*``
     paths; bound IRIs passed as storid parameters), else rdflib's engine; same answers.
-    It reads every graph, the inferred one too: first :meth:`KnowledgeBase.wait_fresh`."""
-    kb.wait_fresh()
+    It reads every graph, the inferred one too, but finds classes through ``rdfs:subClassOf*``
+    paths itself: first :meth:`KnowledgeBase.wait_fresh` for changed class axioms only."""
+    kb.wait_fresh(terminology_only=True)
     with kb._read():
         store = kb._store()
         names = list(bindings)

@@ -228,3 +228,28 @@ async def test_the_inference_state_is_in_the_openapi_schema(client):
     assert health["application/json"]["schema"]["$ref"].endswith("/Health")
     fields = spec["components"]["schemas"]["Inference"]["properties"]
     assert {"fresh", "reasoner", "reasoned_at", "last_error", "runs"} <= set(fields)
+
+
+@pytest.mark.anyio
+async def test_rest_reads_wait_for_changed_class_axioms_only(seeded_settings):
+    # An hour of quiet time: no run starts by itself; only a read that needs one starts it.
+    settings = seeded_settings.model_copy(update={"reasoning_delay_s": 3600.0,
+                                                  "reasoning_max_delay_s": 3600.0})
+    async for client in kitchen(settings):
+        await until(lambda: inference(client))  # reasoned on start if stale
+        runs = (await inference(client))["runs"]
+        for i in range(5):  # a REST create read back at once needs no run: its types are
+            cup = {"id": f"cup{i}", "type": "GroceryItem", "mass": 0.2}  # asserted
+            assert (await client.post("/objects", json=cup, headers=AUTH)).status_code == 201
+            assert (await client.get(f"/objects/cup{i}")).json()["mass"] == 0.2
+        assert {o["id"] for o in (await client.get("/objects")).json()} >= {"cup0", "cup4"}
+        assert (await inference(client))["runs"] == runs
+        assert (await inference(client))["fresh"] is False
+        # A SPARQL query waits for every write's entailments: that starts the run.
+        assert await ask(client, "ASK { data:cup4 a :GroceryItem }")
+        assert (await inference(client))["runs"] == runs + 1
+        # A new class axiom (a surface kind) is what REST reads wait for.
+        await update(client, "INSERT DATA { :Ledge rdfs:subClassOf soma:Surface . "
+                             "data:ledge1 a :Ledge }")
+        assert (await client.get("/surfaces/ledge1")).status_code == 200
+        assert (await inference(client))["runs"] == runs + 2
