@@ -86,6 +86,17 @@ def report(prog: str, error: CassiaError) -> int:
     return exit_code(error)
 
 
+def add_id_actions(parser: argparse.ArgumentParser, actions: Sequence[tuple[str, str]],
+                   id_help: str) -> None:
+    """Actions ``NAME ID`` (``args.action``, ``args.id``) under a client subcommand, each
+    taking the connection options too; ``actions`` are ``(name, help)`` pairs."""
+    sub = parser.add_subparsers(dest="action", metavar="ACTION")
+    for name, text in actions:
+        action = sub.add_parser(name, help=text)
+        action.add_argument("id", help=id_help)
+        add_connection_args(action, nested=True)
+
+
 def run_client(prog: str, args: argparse.Namespace,
                work: Callable[[CassiaClient], int]) -> int:
     """Run ``work`` with a connected client, mapping :class:`CassiaError` to exit codes."""

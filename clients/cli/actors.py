@@ -5,18 +5,15 @@ from __future__ import annotations
 import argparse
 
 from clients.client import CassiaClient
-from clients.console import OK, add_connection_args, emit, run_client, table
+from clients.console import OK, add_connection_args, add_id_actions, emit, run_client, table
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("actors", help="list actors, or take one offline / online")
     add_connection_args(parser)
-    actions = parser.add_subparsers(dest="action", metavar="ACTION")
-    for name, text in (("offline", "mark an actor unavailable"),
-                       ("online", "mark an actor available again")):
-        action = actions.add_parser(name, help=text)
-        action.add_argument("id", help="the actor id, e.g. M1")
-        add_connection_args(action, nested=True)
+    add_id_actions(parser, (("offline", "mark an actor unavailable"),
+                            ("online", "mark an actor available again")),
+                   id_help="the actor id, e.g. M1")
     parser.set_defaults(func=run)
 
 

@@ -8,8 +8,8 @@ import argparse
 import sys
 
 from clients.client import CassiaClient, dumps
-from clients.console import (FAILED, OK, add_connection_args, emit, follow_execution, run_client,
-                             table)
+from clients.console import (FAILED, OK, add_connection_args, add_id_actions, emit,
+                             follow_execution, run_client, table)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -17,13 +17,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "executions", help="list executions, or show, follow or cancel one",
         description="Without an action: every execution the service keeps, running or ended.")
     add_connection_args(parser)
-    actions = parser.add_subparsers(dest="action", metavar="ACTION")
-    for name, text in (("show", "one execution, task by task"),
-                       ("follow", "follow a running execution until it ends"),
-                       ("cancel", "stop a running execution and wait until it has stopped")):
-        action = actions.add_parser(name, help=text)
-        action.add_argument("id", help="the execution id (cassia executions lists them)")
-        add_connection_args(action, nested=True)
+    add_id_actions(parser, (("show", "one execution, task by task"),
+                            ("follow", "follow a running execution until it ends"),
+                            ("cancel", "stop a running execution and wait until it has stopped")),
+                   id_help="the execution id (cassia executions lists them)")
     parser.set_defaults(func=run)
 
 
