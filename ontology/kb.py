@@ -91,6 +91,7 @@ class KnowledgeBase:
         self._writer: int | None = None  # the thread in the write transaction, if any
         self._revisions_changed = False  # in the current write transaction
         self._asserted_written = False  # in the current write transaction
+        self._terms_written = False  # in the current write transaction: maybe class axioms
         self._revisions = Revisions(0, 0, None)  # as last read or committed by this process
         self.auto_reasoner: AutoReasoner | None = None  # see auto_reason()
 

@@ -43,7 +43,6 @@ class _Chain:
     rejection."""
 
     def __init__(self, model: ArmModel) -> None:
-        self.model = model
         self.seeds = np.array(_seeds(model))
         self.shoulder = np.array([0.0, 0.0, model.dh[0, 2]])
         self.wrist = abs(model.dh[-1, 2])
@@ -74,10 +73,10 @@ def _norms(v: np.ndarray) -> np.ndarray:
 _YZX, _ZXY = np.array([1, 2, 0]), np.array([2, 0, 1])  # index permutations for z x a
 
 
-def _errors(chain: _Chain, q: np.ndarray, target: np.ndarray,
+def _errors(model: ArmModel, q: np.ndarray, target: np.ndarray,
             approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Error vectors ``(..., 6)`` and all DH frames (reused for the Jacobian)."""
-    F = chain.model.frames(q)
+    F = model.frames(q)
     T = F[..., -1, :, :]
     e = np.empty(q.shape[:-1] + (6,))
     e[..., :3] = target - T[..., :3, 3]
@@ -124,7 +123,6 @@ def out_of_reach(model: ArmModel, base_T: np.ndarray, target, approach) -> bool:
 class _Problem:
     """One IK call's target (arm base frame) and settings, shared by all its seeds."""
 
-    chain: _Chain
     model: ArmModel
     tgt: np.ndarray
     app: np.ndarray
@@ -139,7 +137,7 @@ class _Problem:
 
     def result(self, q: np.ndarray) -> IKResult:
         """The FK-verified outcome of a refined configuration."""
-        e, F = _errors(self.chain, q, self.tgt, self.app)
+        e, F = _errors(self.model, q, self.tgt, self.app)
         T = F[-1]
         pos_err = _norm(e[:3])
         axis_err = float(np.arccos(np.clip(T[:3, 2] @ self.app, -1.0, 1.0)))
@@ -163,7 +161,7 @@ def _refine_all(pb: _Problem, seeds: np.ndarray) -> Iterator[IKResult]:
     final = np.zeros(m, dtype=bool)
     told = 0
     for k in range(pb.iters):
-        e, F = _errors(pb.chain, q, pb.tgt, pb.app)
+        e, F = _errors(pb.model, q, pb.tgt, pb.app)
         pos, ax = _norms(e[:, :3]), _norms(e[:, 3:])
         stop = (pos < tol * 0.1) & ((ax < axis_tol * 0.1) | (axis_weight < 1.0))
         if k % 10 == 0:  # stagnating far from the target: this seed's branch fails
@@ -212,7 +210,7 @@ def candidates(model: ArmModel, base_T: np.ndarray, target, approach, *,
         yield IKResult((chain.seeds[0] if first is None else first).copy(),
                        float("inf"), float("inf"), False)
         return
-    pb = _Problem(chain, model, tgt, app, tol, axis_tol, iters, damping, axis_weight)
+    pb = _Problem(model, tgt, app, tol, axis_tol, iters, damping, axis_weight)
     if first is not None:
         # alone: the caller's seed (the previous waypoint's solution) is usually the answer
         yield from _refine_all(pb, first[None])

@@ -97,7 +97,7 @@ def test_ik_seeds_refined_together_end_as_each_would_alone(model):
         if len(together) == 1:
             continue  # rejected at once: nothing was refined
         tgt, app = ik._in_base(np.eye(4), target, tool[:3, 2])
-        problem = ik._Problem(chain, model, tgt, app, 2e-3, 0.03, 150, 0.05, 1.0)
+        problem = ik._Problem(model, tgt, app, 2e-3, 0.03, 150, 0.05, 1.0)
         alone = [next(ik._refine_all(problem, seed[None])) for seed in chain.seeds]
         assert [r.q.tolist() for r in together] == [r.q.tolist() for r in alone]
         assert [r.ok for r in together] == [r.ok for r in alone]
