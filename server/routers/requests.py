@@ -49,9 +49,10 @@ def _choose_recipe(kb: Any, service: str, environment: str | None) -> str:
                    kind="not-offered")
 
 
-def _refuse_objects_in_use(kb: Any, recipe: str, busy_objects: dict[str, str]) -> None:
-    """ApiError 409 when the recipe moves an object a running execution has still to move."""
-    tasks = crud.get(kb, "recipe", recipe)["tasks"]
+def _refuse_objects_in_use(recipe: str, tasks: list[dict], busy_objects: dict[str, str]
+                           ) -> None:
+    """ApiError 409 when the recipe's ``tasks`` move an object a running execution has still
+    to move."""
     clash = sorted({t["object"] for t in tasks if t.get("object") in busy_objects})
     if clash:
         raise ApiError(409, f"Recipe {recipe!r} moves {', '.join(clash)}, which a running "
@@ -77,9 +78,9 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
 
     def work(busy_robots: dict[str, str], busy_objects: dict[str, str]) -> dict:
         recipe = _choose_recipe(kb, service, options.environment)
-        _refuse_objects_in_use(kb, recipe, busy_objects)
         problem, excluded = problem_for_recipe(kb, recipe, environment=options.environment,
                                                busy=busy_robots)
+        _refuse_objects_in_use(recipe, problem["tasks"], busy_objects)
         try:
             schedule = planner.plan(planner.Problem.from_dict(problem), method,
                                     bid_rule=bid_rule)
