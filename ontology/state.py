@@ -207,9 +207,10 @@ _OUTCOMES = ("succeeded", "failed", "aborted")
 
 
 def record_action(kb, task: str, performer: str, start: datetime, end: datetime,
-                  outcome: str = "succeeded") -> str:
+                  outcome: str = "succeeded", ident: str | None = None) -> str:
     """Keep one executed task as an action (KnowRob episodic memory); returns its IRI.
-    ``task`` is a task id such as ``unpack_groceries.task_4``."""
+    ``task`` is a task id such as ``unpack_groceries.task_4``; ``ident`` the action's local
+    name (default a new one): a caller that names it can later look it up by that name."""
     task_iri = terms.require_instance(kb, task, CASSIA.Task, "task")
     actor = terms.require_instance(kb, performer, CASSIA.Actor, "performer")
     t0, t1 = terms.utc(start, "start"), terms.utc(end, "end")
@@ -218,7 +219,7 @@ def record_action(kb, task: str, performer: str, start: datetime, end: datetime,
     if outcome not in _OUTCOMES:
         raise KnowledgeError(f"outcome must be one of {_OUTCOMES}, not {outcome!r}",
                              term="outcome")
-    action = terms.individual(f"action_{uuid.uuid4().hex}")
+    action = terms.individual(ident or f"action_{uuid.uuid4().hex}", "action")
     kb.add_triples([(action, RDF.type, CASSIA.ExecutedAction),
                     (action, CASSIA.executesTask, task_iri),
                     (action, CASSIA.performedBy, actor),

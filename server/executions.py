@@ -16,7 +16,9 @@ recorded as ``aborted``; nothing else is written.
 Each execution (status, per-task progress, schedule, events) is saved to the runner's
 :class:`server.records.RecordStore` at every event, after the knowledge-base writes that event
 reports; a restart lists them again. One that was running when the process died comes back
-``interrupted`` (its running tasks too), with a final ``execution_finished`` event.
+``interrupted`` (its running tasks too, but for a task whose action the knowledge base kept
+just before the crash: it gets that action's outcome), with a final ``execution_finished``
+event.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ import anyio.to_thread
 
 from ontology import KnowledgeError
 from ontology import state as kb_state
+from ontology import terms
 from server.execution_devices import DoorKeeper
 from server.records import RecordStore
 
@@ -71,15 +74,27 @@ class Execution:
                                                   "events": self.events})
 
     @classmethod
-    def restored(cls, doc: dict, store: RecordStore | None) -> "Execution":
+    def restored(cls, doc: dict, store: RecordStore | None,
+                 recorded: Callable[["Execution", str], dict | None] = lambda ex, task: None
+                 ) -> "Execution":
         """A saved record, back after a restart. Not ended then = the process died during
-        it: ``interrupted``, and so are its running tasks (pending ones ``cancelled``)."""
+        it: ``interrupted``, and so are its running tasks (pending ones ``cancelled``) but
+        those whose end the knowledge base has: ``recorded(execution, task)`` gives that
+        action (:func:`ontology.state.actions`' dict) or None. Such a task died between
+        its action's write and the record's save; it gets the action's outcome and a
+        ``task_finished`` event marked ``recovered``, as the knowledge base says it ended."""
         ex = cls(id=doc["id"], request=doc["request"], recipe=doc["recipe"],
                  schedule=doc["schedule"], problem=doc.get("problem", {}), status=doc["status"],
                  tasks=doc["tasks"], events=doc["events"], store=store)
         if ex.status not in TERMINAL:
-            for progress in ex.tasks.values():
-                if progress["state"] in ("running", "pending"):
+            for task, progress in ex.tasks.items():
+                progress.pop("finishing", None)
+                action = recorded(ex, task) if progress["state"] == "running" else None
+                if action is not None:
+                    progress.update(state=action["outcome"], finished=action["end"])
+                    ex.emit("task_finished", task=task, robot=action["performer"],
+                            outcome=action["outcome"], recovered=True)
+                elif progress["state"] in ("running", "pending"):
                     progress["state"] = ("interrupted" if progress["state"] == "running"
                                          else "cancelled")
             ex.status = "interrupted"
@@ -185,7 +200,9 @@ class ExecutionRunner:
     async def start(self) -> None:
         if self.store is not None:
             for doc in self.store.all("execution"):
-                self.executions[doc["id"]] = Execution.restored(doc, self.store)
+                ex = await anyio.to_thread.run_sync(Execution.restored, doc, self.store,
+                                                    self._recorded)
+                self.executions[doc["id"]] = ex
         self._stack = AsyncExitStack()
         self._tg = await self._stack.enter_async_context(anyio.create_task_group())
 
@@ -265,6 +282,12 @@ class ExecutionRunner:
         ex.status = "cancelled"
         ex.emit("execution_finished", status="cancelled")
 
+    def _recorded(self, ex: Execution, task: str) -> dict | None:
+        """The action ``ex``'s ``task`` was kept as by :meth:`record`, or None."""
+        name = str(terms.individual(action_name(ex.id, task)))
+        kept = kb_state.actions(self.kb, task=_task_id(ex, task))
+        return next((a for a in kept if a["action"] == name), None)
+
     async def record(self, ex: Execution, task: str, progress: dict, outcome: str,
                      obj: str | None = None, surface: str | None = None) -> None:
         """Keep the task as an action; when given, the object's new location (on
@@ -277,9 +300,10 @@ class ExecutionRunner:
                 write_both()
 
         def write_both() -> None:
-            kb_state.record_action(self.kb, f"{ex.recipe}.task_{task}", progress["robot"],
+            kb_state.record_action(self.kb, _task_id(ex, task), progress["robot"],
                                    progress.get("started") or progress["finished"],
-                                   progress["finished"], outcome)
+                                   progress["finished"], outcome,
+                                   ident=action_name(ex.id, task))
             if obj and surface:
                 try:
                     kb_state.record_event(self.kb, obj, "location", surface, relation="on",
@@ -287,6 +311,16 @@ class ExecutionRunner:
                 except KnowledgeError as exc:
                     log.warning("execution %s: location of %s not recorded: %s", ex.id, obj, exc)
         await anyio.to_thread.run_sync(write)
+
+
+def action_name(execution: str, task: str) -> str:
+    """The local name of the action that ``execution``'s ``task`` is kept as: one per task
+    and execution, so that a restart can tell whether a task's end was kept."""
+    return f"action_{execution}_task_{task}"
+
+
+def _task_id(ex: Execution, task: str) -> str:
+    return f"{ex.recipe}.task_{task}"
 
 
 def startable(app: Any) -> ExecutionRunner:

@@ -144,3 +144,44 @@ async def test_cancel_right_after_the_request_stops_it_and_is_kept(seeded_settin
         assert "cancelled" in states and states <= {"cancelled", "aborted"}  # none finished
     async for client in _client(create_app(settings)):
         assert (await client.get(f"/executions/{ident}")).json() == ended
+
+
+@pytest.mark.anyio
+async def test_a_task_whose_end_was_kept_before_a_crash_comes_back_ended(seeded_settings):
+    from server.records import RECORDS_FILE
+
+    settings = seeded_settings.model_copy(update={"execution_time_scale": 3000})
+    async for client in _client(create_app(settings)):
+        r = await client.post(f"/services/{SERVICE}/requests", json={}, headers=AUTH)
+        ended = await wait_until_ended(client, r.json()["execution"])
+    assert ended["status"] == "succeeded"
+    # As a kill -9 right after the last task's action (and its object's move) was written
+    # to the knowledge base, before the execution record was saved, leaves the records:
+    # that task still running, no task_finished for it, the execution not ended.
+    store = RecordStore(settings.data_dir / RECORDS_FILE)
+    doc = store.all("execution")[0]
+    last = max(doc["tasks"], key=lambda t: doc["tasks"][t]["planned_finish"])
+    doc["tasks"][last] = {k: v for k, v in doc["tasks"][last].items() if k != "finished"}
+    doc["tasks"][last]["state"] = "running"
+    doc["status"] = "running"
+    doc["events"] = [e for e in doc["events"] if e["type"] != "execution_finished"
+                     and not (e["type"] == "task_finished" and e["task"] == last)]
+    store.put("execution", doc["id"], doc)
+    # The same moment in an execution whose actions were never written: nothing kept.
+    ghost = {**doc, "id": "ghost", "tasks": {t: {**p, "state": "running"}
+                                              for t, p in doc["tasks"].items()}}
+    store.put("execution", "ghost", ghost)
+    store.close()
+
+    async for client in _client(create_app(settings)):
+        back = (await client.get(f"/executions/{doc['id']}")).json()
+        assert back["status"] == "interrupted"
+        # The knowledge base says the task ended: so does its record now.
+        assert back["tasks"][last]["state"] == "succeeded"
+        assert back["tasks"][last]["finished"] == ended["tasks"][last]["finished"]
+        assert {p["state"] for p in back["tasks"].values()} == {"succeeded"}
+        text = (await client.get(f"/executions/{doc['id']}/events")).text
+        assert text.count("event: task_finished") == len(doc["tasks"])
+        assert '"recovered": true' in text
+        lost = (await client.get("/executions/ghost")).json()
+        assert {p["state"] for p in lost["tasks"].values()} == {"interrupted"}
