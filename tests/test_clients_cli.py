@@ -33,12 +33,12 @@ def test_services_list_and_json(cli):
     code, out, _ = cli("services")
     assert code == 0
     assert out.splitlines()[0].split() == ["service", "recipe", "offered", "missing",
-                                           "capabilities"]
+                                           "capabilities", "busy", "now"]
     assert SERVICE in out and "yes" in out
     code, out, _ = cli("services", "--json")
     rows = json.loads(out)
     assert rows == [{"recipe": "unpack_groceries", "service": SERVICE, "possible": True,
-                     "missing": []}]
+                     "missing": [], "ready": True, "busy": {}, "in_use": {}}]
 
 
 def test_actor_offline_changes_the_offer(cli, service):
@@ -217,4 +217,12 @@ def test_ctrl_c_while_following_a_request_leaves_its_execution_running(cli, serv
         running = [e for e in c.executions() if e.recipe == "followed_sugar_recipe"]
         assert [e.status for e in running] == ["running"]
         assert f"cassia executions cancel {running[0].id}" in err
+        # The listing says what it holds: the groceries service would be refused now.
+        rows = {r["recipe"]: r for r in json.loads(cli("services", "--json")[1])}
+        assert rows["unpack_groceries"]["in_use"] == {"sugar": running[0].id}
+        assert rows["unpack_groceries"]["ready"] is False
+        assert set(rows["followed_sugar_recipe"]["busy"]) == {
+            a["robot"] for a in c.execution(running[0].id).schedule["assignments"]}
+        listing = cli("services")[1]
+        assert "sugar" in next(line for line in listing.splitlines() if SERVICE in line)
         c.cancel_execution(running[0].id)

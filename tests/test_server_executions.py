@@ -208,6 +208,34 @@ async def test_a_task_only_busy_robots_can_do_is_refused_with_who_is_busy(seeded
                 } in r.json()["errors"]
 
 
+async def test_offers_say_who_is_busy_and_whether_a_request_would_be_refused(seeded_settings):
+    async for client in _client(app_at(seeded_settings, 1)):
+        sugar = await service_of(client, "store_sugar", {"0", "1"})
+        coffee = await service_of(client, "store_coffee", {"2", "3"})
+        tomato = await service_of(client, "store_tomato", {"4", "5", "6"})
+
+        async def offers() -> dict[str, dict]:
+            return {o["recipe"]: o for o in (await client.get("/services/offers")).json()}
+        assert all(o["ready"] and not o["busy"] and not o["in_use"]
+                   for o in (await offers()).values())
+        first = (await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)).json()
+        why = f"busy in execution {first['execution']}"
+        now = await offers()
+        # Only M0 reaches the left cupboard: coffee is offered but a request would be refused.
+        assert now[f"{coffee}_recipe"]["possible"] and not now[f"{coffee}_recipe"]["ready"]
+        assert now[f"{coffee}_recipe"]["busy"] == {"M0": why}
+        # M1 can take the tomato from the box instead of M0: ready.
+        assert now[f"{tomato}_recipe"]["ready"] and now[f"{tomato}_recipe"]["busy"] == {"M0": why}
+        groceries = now["unpack_groceries"]
+        assert groceries["in_use"] == {"sugar": first["execution"]} and not groceries["ready"]
+        for service in (coffee, SERVICE):  # as the offers say: refused as busy
+            r = await client.post(f"/services/{service}/requests", json={}, headers=AUTH)
+            assert r.status_code == 409 and r.json()["type"] == "/problems/busy", service
+        await client.post(f"/executions/{first['execution']}/cancel", headers=AUTH)
+        await wait_for(client, first["execution"], lambda v: v["status"] == "cancelled")
+        assert all(o["ready"] and not o["busy"] for o in (await offers()).values())
+
+
 async def test_requests_arriving_together_do_not_share_robots(seeded_settings):
     async for client in _client(app_at(seeded_settings, 1)):
         names = [await service_of(client, "store_sugar", {"0", "1"}),

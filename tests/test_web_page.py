@@ -365,8 +365,16 @@ def test_stop_button_cancels_the_running_execution(browser, slow_service):
         assert page.locator("#cancel-execution").is_hidden()  # nothing runs yet
         request_until_two_tasks_ran(page, slow_service)
         execution = page.inner_text("#request-status").split()[1]
+        # While it runs, the service is shown busy (a second request would be refused).
+        offer = f"[data-service={SERVICE}]"
+        page.wait_for_selector(f"{offer} .busy")
+        assert page.locator(f"{offer} .busy").inner_text().startswith("offered, busy now: ")
+        assert "moving " in page.locator(f"{offer} .busy").inner_text()
+        assert page.locator(f"{offer} button.request").is_disabled()
         page.click("#cancel-execution")
         page.wait_for_selector("#request-status[data-final=cancelled]")
+        page.wait_for_selector(f"{offer} button.request:enabled")  # free again
+        assert page.locator(f"{offer} .busy").count() == 0
         assert page.inner_text("#request-status").startswith(f"execution {execution} cancelled")
         assert page.locator("#cancel-execution").is_hidden()
         with CassiaClient(slow_service.url) as c:

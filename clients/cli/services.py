@@ -34,18 +34,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def offered(client: CassiaClient, environment: str | None = None) -> list[dict]:
-    """One row per recipe: ``recipe``, ``service`` it realises, ``possible``, ``missing``."""
+    """One row per recipe: ``recipe``, ``service`` it realises, ``possible``, ``missing``,
+    ``ready`` (a request now would not be refused as busy), ``busy`` actors and objects
+    ``in_use`` by running executions."""
     service_of = {rec.id: rec.realizes for rec in client.recipes.list()}
     return [{"recipe": o.recipe, "service": service_of.get(o.recipe), "possible": o.possible,
-             "missing": o.missing} for o in client.offers(environment)]
+             "missing": o.missing, "ready": o.ready, "busy": o.busy, "in_use": o.in_use}
+            for o in client.offers(environment)]
 
 
 def _list(client: CassiaClient, args: argparse.Namespace) -> int:
     rows = offered(client, args.environment)
     emit(args, rows, lambda: table(
-        ("service", "recipe", "offered", "missing capabilities"),
-        [(o["service"], o["recipe"], "yes" if o["possible"] else "no", ", ".join(o["missing"]))
-         for o in rows]))
+        ("service", "recipe", "offered", "missing capabilities", "busy now"),
+        [(o["service"], o["recipe"], "yes" if o["possible"] else "no", ", ".join(o["missing"]),
+          ", ".join([*o["busy"], *o["in_use"]])) for o in rows]))
     return OK
 
 

@@ -106,14 +106,24 @@ async function loadServices() {
     const service = serviceOf[o.recipe];
     return h("li", { "data-service": service },
       h("strong", {}, service || o.recipe), h("span", {}, `recipe ${o.recipe}`),
-      o.possible ? h("span", {}, "offered")
-                 : h("span", { class: "missing" }, `not offered: missing ${o.missing.join(", ")}`),
+      !o.possible ? h("span", { class: "missing" }, `not offered: missing ${o.missing.join(", ")}`)
+        : o.ready ? h("span", {}, "offered")
+        : h("span", { class: "busy", title: Object.values(o.busy).concat(Object.entries(o.in_use)
+              .map(([obj, ex]) => `${obj} is still to be moved by execution ${ex}`)).join("\n") },
+            `offered, busy now: ${busyText(o)}`),
       h("button", { class: "request", "aria-label": `Request ${service || o.recipe}`, onclick: () => request(service),
-                    ...(o.possible && service ? {} : { disabled: "" }) }, "Request"),
+                    ...(o.ready && service ? {} : { disabled: "" }) }, "Request"),
       h("button", { class: "why", "aria-label": `Who and why: ${service || o.recipe}`,
                     onclick: () => showComposition(service) }, "Who and why?"));
   }));
   await loadProposals();
+}
+
+// What running executions hold of an offer: a request now would be refused as busy.
+function busyText(o) {
+  const actors = Object.keys(o.busy), objects = Object.keys(o.in_use);
+  return [actors.length ? actors.join(", ") : "", objects.length ? `moving ${objects.join(", ")}` : ""]
+    .filter(Boolean).join("; ");
 }
 
 // Proactive offers: the context proposes a service; the user accepts (it is requested) or declines.
@@ -175,7 +185,7 @@ async function start(text, send) {
   } finally {
     buttons.forEach((b) => { b.disabled = false; });
   }
-  loadProposals().catch(() => {});
+  loadServices().catch(() => {}); // its robots and objects are busy now
   follow(req);
 }
 

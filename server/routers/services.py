@@ -25,13 +25,34 @@ router = APIRouter(prefix="/services", tags=["services"])
 
 
 @router.get("/offers", response_model=list[ServiceOffer], summary="Services offered now")
-async def offers(environment: str | None = Query(None, description="Only its member actors."),
+async def offers(request: Request,
+                 environment: str | None = Query(None, description="Only its member actors."),
                  kb: Any = Depends(get_kb)) -> list[dict]:
+    robots, objects = request.app.state.executions.commitments()
+
+    def work() -> list[dict]:
+        moved = {r["id"]: {t["object"] for t in r["tasks"] if t.get("object")}
+                 for r in crud.list_(kb, "recipe")}
+        return [_with_commitments(o, moved.get(o["recipe"], set()), robots, objects)
+                for o in queries.possible_recipes(kb, environment=environment)]
     try:
-        return await run_blocking(queries.possible_recipes, kb, environment=environment)
+        return await run_blocking(work)
     except KnowledgeError as exc:
         raise ApiError(422, str(exc), errors=[{"loc": ["query", "environment"],
                        "msg": str(exc)}], kind="validation") from None
+
+
+def _with_commitments(offer: dict, moved: set[str], robots: dict[str, str],
+                      objects: dict[str, str]) -> dict:
+    """``offer`` with what running executions hold of it (``busy`` actors, objects
+    ``in_use``) and whether a request now would be planned (``ready``): the checks of
+    :func:`server.routers.requests.start_request` before planning."""
+    busy = {a: f"busy in execution {robots[a]}"
+            for actors in offer["actors"].values() for a in actors if a in robots}
+    in_use = {o: objects[o] for o in sorted(moved) if o in objects}
+    free = all(set(actors) - set(busy) for actors in offer["actors"].values())
+    return {**offer, "busy": dict(sorted(busy.items())), "in_use": in_use,
+            "ready": offer["possible"] and free and not in_use}
 
 
 async def _proposals(request: Request, kb: Any) -> list[dict]:

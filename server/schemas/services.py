@@ -13,6 +13,14 @@ class ServiceOffer(BaseModel):
         "A capability no available actor has ('Cap'), or one whose available holders all "
         "fail to reach the task's location ('Cap at location')."))
     actors: dict[str, list[str]] = Field(description="Task index -> capable available actors.")
+    busy: dict[str, str] = Field(default_factory=dict, description=(
+        "Capable available actor -> why it cannot take this service now ('busy in "
+        "execution X': a running execution still needs it)."))
+    in_use: dict[str, str] = Field(default_factory=dict, description=(
+        "Object the recipe moves -> the running execution that has still to move it."))
+    ready: bool = Field(description=(
+        "A request now would be planned rather than refused as busy: possible, every task "
+        "has a capable actor that is not busy, and no object it moves is in use."))
 
 
 class ServiceRequestCreate(BaseModel):
