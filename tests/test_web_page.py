@@ -81,6 +81,47 @@ def test_kitchen_shows_what_the_knowledge_base_says(page, service):
     assert "actor CAPDI" in details and "Transport" in details and "MobileManipulator" in details
 
 
+OVERLAPS = """() => {
+    const boxes = [...document.querySelectorAll("#kitchen text")]
+      .map((t) => [t.textContent, t.getBoundingClientRect()]).filter(([, r]) => r.width > 0);
+    const out = [];
+    boxes.forEach(([a, p], i) => boxes.slice(i + 1).forEach(([b, q]) => {
+      if (p.left < q.right && q.left < p.right && p.top < q.bottom && q.top < p.bottom)
+        out.push([a, b]);
+    }));
+    return out;
+}"""
+
+
+def test_shelves_one_above_another_are_apart_and_no_names_overlap(page, service):
+    # The left cupboard's two shelves share one spot seen from above: each gets its own band.
+    lower, middle = (page.locator(f"[data-kind=surface][data-id=left_cupboard_{s}] rect")
+                     .bounding_box() for s in ("lower", "middle"))
+    assert lower["x"] == middle["x"] and lower["width"] == middle["width"]
+    assert middle["y"] + middle["height"] <= lower["y"] + 2  # the higher at the back (2: strokes)
+    page.click("[data-kind=surface][data-id=left_cupboard_lower]")
+    assert page.inner_text("#details").startswith("surface left_cupboard_lower\n")
+    assert_names_apart(page, service)  # the groceries still in the box
+
+
+def assert_names_apart(page, service) -> None:
+    """No surface's or object's name is drawn over another's, and every object is drawn
+    inside the outline of the surface it is on, once the objects' moves have ended."""
+    page.wait_for_function("document.getAnimations().every((a) => a.playState !== 'running')")
+    assert page.evaluate(OVERLAPS) == []
+    with CassiaClient(service.url) as c:
+        where = c.state().objects
+        objects = [o.id for o in c.objects.list()]
+    for obj, surface in ((o, where[o].surface) for o in objects):
+        outline = page.locator(f"[data-kind=surface][data-id={surface}] rect")
+        if outline.count() == 0:
+            continue  # a location: a point
+        s = outline.bounding_box()
+        box = page.locator(f"[data-kind=object][data-id={obj}] rect").bounding_box()
+        assert s["x"] <= box["x"] and box["x"] + box["width"] <= s["x"] + s["width"], obj
+        assert s["y"] <= box["y"] and box["y"] + box["height"] <= s["y"] + s["height"], obj
+
+
 def test_taking_an_actor_offline_recolours_it(page, service):
     page.fill("#token", service.token)
     page.click("#token-form button")
@@ -160,6 +201,7 @@ def test_request_fills_the_gantt_live_and_moves_objects(page, service):
     for o in objects:
         assert page.get_attribute(f"[data-kind=object][data-id={o.id}]", "data-surface") == \
             state.objects[o.id].surface
+    assert_names_apart(page, service)  # the groceries in the cupboards and the fridge
     shot(page, "web-page-executed.png")
 
 

@@ -5,6 +5,8 @@ const SVG = "http://www.w3.org/2000/svg";
 const SCALE = 190;                 // px per metre
 const ORIGIN = { x: 320, y: 215 }; // px of the world origin
 const STRIP_Y = 450;               // devices and people without a place: a row at the bottom
+const ROBOT_R = 15;                // px
+const KEY_Y = 405;                 // the objects' colour key: a row above them
 const COLOURS = ["#e07a5f", "#3d405b", "#81b29a", "#f2cc8f", "#6d597a", "#118ab2", "#ef476f"];
 
 export const px = ([x, y]) => [ORIGIN.x + x * SCALE, ORIGIN.y - y * SCALE];
@@ -29,6 +31,35 @@ export function placesOf(surfaces) {
   return at;
 }
 
+// Shelves one above another look like one spot from above. Each gets a band of their common
+// outline instead, the highest at the back, so that each can be seen, clicked and filled.
+// Returns id -> {at: [x, y] (the band's centre), depth}; other surfaces are left out.
+export function shelfBands(surfaces, at) {
+  const spots = {};
+  for (const s of surfaces) {
+    if (s.type !== "Shelf" || !s.extent || !s.position || !at[s.id]) continue;
+    const key = at[s.id].map((v) => Math.round(v * 100)).join(",");
+    (spots[key] ||= []).push(s);
+  }
+  const bands = {};
+  for (const shelves of Object.values(spots)) {
+    if (shelves.length < 2) continue;
+    shelves.sort((a, b) => (b.position[2] ?? 0) - (a.position[2] ?? 0));
+    const depth = shelves[0].extent[1] / shelves.length;
+    shelves.forEach((s, i) => {
+      const [x, y] = at[s.id];
+      bands[s.id] = { at: [x, y + shelves[0].extent[1] / 2 - (i + 0.5) * depth], depth };
+    });
+  }
+  return bands;
+}
+
+// A part's label without its whole's ("left cupboard lower" in "left cupboard": "lower").
+function shortLabel(s, labelOf) {
+  const label = s.label || s.id, whole = labelOf[s.part_of];
+  return whole && label.startsWith(`${whole} `) ? label.slice(whole.length + 1) : label;
+}
+
 export class Kitchen {
   constructor(svg, onSelect) {
     this.svg = svg;
@@ -40,9 +71,13 @@ export class Kitchen {
   render(model) {
     this.model = model;
     this.places = placesOf(model.surfaces);
+    this.bands = shelfBands(model.surfaces, this.places);
+    this.labelOf = Object.fromEntries(model.surfaces.map((s) => [s.id, s.label || s.id]));
+    for (const [id, band] of Object.entries(this.bands)) this.places[id] = band.at;
     this.svg.replaceChildren();
     el("rect", { class: "floor", x: 0, y: 0, width: 640, height: 500 }, this.svg);
     const order = { TableSurface: 0, Box: 2, Cupboard: 1, Shelf: 3 };
+    this.bases = model.actors.filter((a) => a.base).map((a) => px(a.base));
     const surfaces = [...model.surfaces].sort((a, b) => (order[a.type] ?? 4) - (order[b.type] ?? 4));
     for (const s of surfaces) this.drawSurface(s);
     let strip = 0;
@@ -53,6 +88,7 @@ export class Kitchen {
     }
     this.objects = {};
     model.objectList.forEach((o, i) => this.drawObject(o, i));
+    this.drawKey(model.objectList);
     this.placeObjects(model.state.objects);
     this.setAvailability(model.state.actors);
   }
@@ -83,15 +119,28 @@ export class Kitchen {
     const g = el("g", { class: `surface ${s.type}` }, this.svg);
     const [cx, cy] = px(at);
     if (s.extent) {
-      const [w, d] = [s.extent[0] * SCALE, s.extent[1] * SCALE];
+      const band = this.bands[s.id];
+      const [w, d] = [s.extent[0] * SCALE, (band ? band.depth : s.extent[1]) * SCALE];
       el("rect", { x: cx - w / 2, y: cy - d / 2, width: w, height: d, rx: 3 }, g);
-      // Shelves are labelled at their bottom edge: their cupboard's label is at the top.
-      const ty = s.type === "Shelf" ? cy + d / 2 - 3 : cy - d / 2 + 10;
-      el("text", { x: cx - w / 2 + 3, y: ty }, g).textContent = s.label || s.id;
+      if (band) { // beside its band, on the outer side: inside is for the objects
+        const outer = at[0] < 0;
+        el("text", { x: outer ? cx - w / 2 - 3 : cx + w / 2 + 3, y: cy + 3,
+                     "text-anchor": outer ? "end" : "start" }, g).textContent = shortLabel(s, this.labelOf);
+      } else {
+        // Shelves are labelled at their bottom edge and cupboards above their outline, clear
+        // of the objects inside; the table at its front edge (its back corners are under the
+        // cupboards).
+        const ty = { Shelf: cy + d / 2 - 3, Cupboard: cy - d / 2 - 3, TableSurface: cy + d / 2 - 4 }[s.type]
+          ?? cy - d / 2 + 10;
+        el("text", { x: cx - w / 2 + 3, y: ty }, g).textContent = shortLabel(s, this.labelOf);
+      }
     } else {
       g.setAttribute("class", "surface location");
       el("circle", { cx, cy, r: 3 }, g);
-      el("text", { x: cx + 5, y: cy + 12 }, g).textContent = s.label || s.id;
+      // A robot standing on it would cover its name: then the name goes beside the robot.
+      const under = this.bases.some(([bx, by]) => Math.hypot(bx - cx, by - cy) < ROBOT_R);
+      el("text", under ? { x: cx + ROBOT_R + 3, y: cy + 3 } : { x: cx + 5, y: cy + 12 }, g)
+        .textContent = shortLabel(s, this.labelOf);
     }
     this.clickable(g, "surface", s);
   }
@@ -99,7 +148,7 @@ export class Kitchen {
   drawRobot(a) {
     const [cx, cy] = px(a.base);
     const g = el("g", { class: "robot actor" }, this.svg);
-    el("circle", { cx, cy, r: 15 }, g);
+    el("circle", { cx, cy, r: ROBOT_R }, g);
     el("text", { x: cx, y: cy + 3, "text-anchor": "middle" }, g).textContent = a.id;
     this.clickable(g, "actor", a);
   }
@@ -128,20 +177,38 @@ export class Kitchen {
     this.objects[o.id] = g;
   }
 
+  // Every object's colour and name: on the map a crowded spot shows colours only.
+  drawKey(objects) {
+    const g = el("g", { class: "key", "aria-hidden": "true" }, this.svg);
+    objects.forEach((o, i) => {
+      const [x, y] = [8 + (i % 7) * 90, KEY_Y + Math.floor(i / 7) * 16];
+      el("rect", { x, y: y - 9, width: 10, height: 10, rx: 2, fill: COLOURS[i % COLOURS.length] }, g);
+      el("text", { x: x + 14, y }, g).textContent = o.id;
+    });
+  }
+
   // Put each object where `where` (state.objects: id -> {relation, surface}) says; objects on
-  // the same spot (seen from above) are spread on a small grid. CSS animates the move.
+  // the same spot (seen from above) are spread on a small grid, named when there is room (at
+  // most two, one name above and one below) and otherwise in the key only. CSS animates the
+  // move.
   placeObjects(where) {
     this.where = { ...where };
-    const count = {};
+    const spots = {};
     for (const [id, g] of Object.entries(this.objects)) {
       const place = where[id] && this.places[where[id].surface];
       if (!place) { g.style.display = "none"; continue; }
       g.style.display = "";
       const [x, y] = px(place);
-      const key = `${Math.round(x / 10)},${Math.round(y / 10)}`;  // e.g. shelves one above another
-      const n = (count[key] = (count[key] || 0) + 1) - 1;
-      g.style.transform = `translate(${x + ((n % 3) - 1) * 22}px, ${y - 4 + Math.floor(n / 3) * 24}px)`;
+      (spots[`${Math.round(x / 10)},${Math.round(y / 10)}`] ||= []).push([g, x, y]);
       g.dataset.surface = where[id].surface;
+    }
+    for (const here of Object.values(spots)) {
+      here.forEach(([g, x, y], n) => {
+        g.style.transform = `translate(${x + ((n % 3) - 1) * 22}px, ${y - 4 + Math.floor(n / 3) * 24}px)`;
+        const name = g.querySelector("text");
+        name.setAttribute("y", n % 2 ? -10 : 17);
+        name.style.display = here.length > 2 ? "none" : "";
+      });
     }
   }
 
