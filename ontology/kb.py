@@ -27,7 +27,7 @@ import rdflib
 from rdflib.namespace import OWL, RDF, RDFS
 from rdflib.query import Result
 
-from . import revision
+from . import revision, setup
 from . import sparql as _sparql
 from .errors import KnowledgeError
 from .revision import Revisions
@@ -118,9 +118,10 @@ class KnowledgeBase:
         world.graph.db.commit()
         kb = cls(world, filename, reasoner)
         kb._load_graph_ids()
-        if not revision.exists(kb._db):
+        if not revision.exists(kb._db) or not setup.exists(kb._db):
             with kb._write():
                 revision.create(kb._db)
+                setup.create(kb._db)
         kb.revisions()
         if kb._needs_init(seed):
             # Re-checked under the write lock: two processes opening a new file at once
@@ -130,15 +131,22 @@ class KnowledgeBase:
                     for iri in GRAPHS:
                         world.get_ontology(iri)
                     kb._load_graph_ids()
-                if not kb._has_subjects(ONTOLOGY_GRAPH):
-                    kb.load_ontology(ONTOLOGY_FILE)
-                if seed and not kb._has_subjects(INSTANCES_GRAPH):
-                    from .seed import seed_kitchen
-                    seed_kitchen(kb)
-                    # In the seed's transaction: a kill -9 during the first start leaves an
-                    # empty store (seeded again on the next open), never a seeded kitchen
-                    # without its inferred graph (which no later open would rebuild).
-                    kb.reason(reasoner)
+                steps = setup.done(kb._db)
+                # A step is done once; a graph emptied since (by its user) stays empty.
+                if setup.ONTOLOGY not in steps:
+                    if not kb._has_subjects(ONTOLOGY_GRAPH):
+                        kb.load_ontology(ONTOLOGY_FILE)
+                    setup.mark(kb._db, setup.ONTOLOGY)
+                if seed and setup.INSTANCES not in steps:
+                    if not kb._has_subjects(INSTANCES_GRAPH):
+                        from .seed import seed_kitchen
+                        seed_kitchen(kb)
+                        # In the seed's transaction: a kill -9 during the first start leaves
+                        # an empty store (seeded again on the next open), never a seeded
+                        # kitchen without its inferred graph (which no later open would
+                        # rebuild).
+                        kb.reason(reasoner)
+                    setup.mark(kb._db, setup.INSTANCES)
         if kb.reasoner_used is None:
             from .reasoning import last_reasoner
             kb.reasoner_used = last_reasoner(kb)
@@ -184,8 +192,8 @@ class KnowledgeBase:
     def _needs_init(self, seed: bool) -> bool:
         if len(self._graph_cs) < len(GRAPHS):
             return True
-        return not self._has_subjects(ONTOLOGY_GRAPH) or (
-            seed and not self._has_subjects(INSTANCES_GRAPH))
+        steps = setup.done(self._db)
+        return setup.ONTOLOGY not in steps or (seed and setup.INSTANCES not in steps)
 
     def _has_subjects(self, graph: str) -> bool:
         """True when ``graph`` holds more than owlready2's own ontology-declaration triple."""

@@ -86,6 +86,39 @@ def test_seeded_store_survives_restart(tmp_path):
         kb.close()
 
 
+def test_a_graph_its_user_emptied_stays_empty_after_a_restart(tmp_path):
+    path = tmp_path / "kb.sqlite"
+    kb = KnowledgeBase.open(path, seed=True, reasoner="owlrl")
+    kb.update(f"CLEAR GRAPH <{INSTANCES_GRAPH}>")  # start a kitchen of one's own
+    crud.create(kb, "object", {"id": "cup", "mass": 0.2})
+    kb.close()
+    kb = KnowledgeBase.open(path, seed=True)  # the seeded kitchen used to come back here
+    try:
+        assert [o["id"] for o in crud.list_(kb, "object")] == ["cup"]
+        kb.update(f"CLEAR GRAPH <{INSTANCES_GRAPH}>")
+    finally:
+        kb.close()
+    kb = KnowledgeBase.open(path, seed=True)  # even empty, it stays the user's
+    try:
+        assert crud.list_(kb, "object") == [] and crud.list_(kb, "actor") == []
+    finally:
+        kb.close()
+
+
+def test_a_store_from_before_the_setup_marks_is_not_set_up_again(tmp_path):
+    path = tmp_path / "kb.sqlite"
+    kb = KnowledgeBase.open(path, seed=True, reasoner="owlrl")
+    counts = {g: kb.count(g) for g in kb.graphs()}
+    with kb._write():
+        kb._db.execute("DROP TABLE cassia_setup")  # as an older version left it
+    kb.close()
+    kb = KnowledgeBase.open(path, seed=True)
+    try:
+        assert {g: kb.count(g) for g in kb.graphs()} == counts  # marked, not seeded twice
+    finally:
+        kb.close()
+
+
 READER = textwrap.dedent("""
     import sys, time
     from ontology import KnowledgeBase
