@@ -18,14 +18,15 @@ from server.errors import install_handlers
 from server.knowledge import KnowledgeBaseLike, open_knowledge_base
 from server.lifespan import Startable, make_lifespan
 from server.limits import BodyLimit, HeadAsGet
-from server.routers import (executions, health, plans, requests, resources, services, sparql,
-                            state, suitability)
+from server.routers import (executions, graph_store, health, plans, requests, resources,
+                            services, sparql, state, suitability)
 from server.schemas.problem import Problem
 from server.settings import Settings
 
 # Routers, in the order they appear in the docs. A new resource adds its module here.
 ROUTERS = (health.router, *resources.ROUTERS, state.router, services.router, requests.router,
-           executions.router, plans.router, sparql.router, suitability.router)
+           executions.router, plans.router, sparql.router, graph_store.router,
+           suitability.router)
 
 # Worker threads for SPARQL queries: a few, and apart from the default pool, so that queries
 # abandoned at their time limit cannot starve the rest of the service of threads.

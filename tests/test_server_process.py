@@ -163,6 +163,28 @@ def test_rdflib_sparqlupdatestore_writes(service):
         intruder.update(f'INSERT DATA {{ <{EX}intruder2> <{EX}p> "1" }}')
 
 
+def test_graph_store_protocol_with_rdflib_and_curl_style_puts(service):
+    # rdflib fetches a graph by URL with its own Accept header, and parses what comes back.
+    state = "http://cassia.dev/graph/state"
+    url = f"{service.url}/graph-store?graph={state}"
+    fetched = rdflib.Graph().parse(url)
+    assert any(p == rdflib.URIRef("http://cassia.dev/ont#isAvailable") for _, p, _ in fetched)
+    # A Turtle file PUT as a shell script would send it replaces the graph, in one go.
+    spoon = (rdflib.URIRef(f"{EX}spoon"), rdflib.URIRef(f"{EX}shade"), rdflib.Literal("wood"))
+    body = rdflib.Graph()
+    body.add(spoon)
+    headers = {"Authorization": f"Bearer {service.token}", "Content-Type": "text/turtle"}
+    history = "http://cassia.dev/graph/history"
+    r = httpx.put(f"{service.url}/graph-store", params={"graph": history},
+                  content=body.serialize(format="turtle"), headers=headers, timeout=30)
+    assert r.status_code == 204, r.text
+    assert set(rdflib.Graph().parse(f"{service.url}/graph-store?graph={history}")) == {spoon}
+    # SPARQL sees the same graph
+    rows = rdflib.Graph(store=SPARQLStore(f"{service.url}/sparql")).query(
+        f"SELECT ?s WHERE {{ GRAPH <{history}> {{ ?s ?p ?o }} }}")
+    assert [str(s) for (s,) in rows] == [f"{EX}spoon"]
+
+
 def test_token_file_and_log_never_show_the_token(service):
     path = service.data_dir / "api-token"
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
