@@ -1,6 +1,7 @@
 """Proactive offers, in-process on the seeded kitchen (its grocery box stands on the table)."""
 from __future__ import annotations
 
+import anyio
 import pytest
 
 from server.app import create_app
@@ -68,6 +69,24 @@ async def test_accept_requests_the_service(slow_kitchen):
     assert r.json()["service"] == "unpack_groceries_service" and r.json()["execution"]
     assert (await proposals(kitchen))[RULE]["status"] == "accepted"
     assert (await kitchen.get(r.headers["location"])).json()["id"] == r.json()["id"]
+
+
+async def test_no_proposal_while_the_service_already_runs(slow_kitchen):
+    kitchen = slow_kitchen
+    assert (await proposals(kitchen))[RULE]["status"] == "proposed"
+    r = await kitchen.post("/services/unpack_groceries_service/requests", json={},
+                           headers=AUTH)
+    assert r.status_code == 201, r.text
+    # The box is still on the table, but its groceries are being unpacked already.
+    assert RULE not in await proposals(kitchen)
+    assert (await kitchen.post(f"/services/proposals/{RULE}/accept",
+                               headers=AUTH)).status_code == 404
+    await kitchen.post(f"/executions/{r.json()['execution']}/cancel", headers=AUTH)
+    for _ in range(500):  # the cancel lands within a few event-loop turns
+        if (await kitchen.get(f"/executions/{r.json()['execution']}")).json()["status"] != "running":
+            break
+        await anyio.sleep(0.01)
+    assert (await proposals(kitchen))[RULE]["status"] == "proposed"  # nothing moved: again
 
 
 async def test_no_proposal_for_a_service_not_offered(kitchen):

@@ -28,18 +28,21 @@ router = APIRouter(prefix="/services", tags=["services"])
 async def offers(request: Request,
                  environment: str | None = Query(None, description="Only its member actors."),
                  kb: Any = Depends(get_kb)) -> list[dict]:
-    robots, objects = request.app.state.executions.commitments()
-
-    def work() -> list[dict]:
-        moved = {r["id"]: {t["object"] for t in r["tasks"] if t.get("object")}
-                 for r in crud.list_(kb, "recipe")}
-        return [_with_commitments(o, moved.get(o["recipe"], set()), robots, objects)
-                for o in queries.possible_recipes(kb, environment=environment)]
     try:
-        return await run_blocking(work)
+        return await run_blocking(_offers_now, request, kb, environment)
     except KnowledgeError as exc:
         raise ApiError(422, str(exc), errors=[{"loc": ["query", "environment"],
                        "msg": str(exc)}], kind="validation") from None
+
+
+def _offers_now(request: Request, kb: Any, environment: str | None = None) -> list[dict]:
+    """Every recipe's offer (:func:`ontology.queries.possible_recipes`) with what running
+    executions hold of it (:func:`_with_commitments`)."""
+    robots, objects = request.app.state.executions.commitments()
+    moved = {r["id"]: {t["object"] for t in r["tasks"] if t.get("object")}
+             for r in crud.list_(kb, "recipe")}
+    return [_with_commitments(o, moved.get(o["recipe"], set()), robots, objects)
+            for o in queries.possible_recipes(kb, environment=environment)]
 
 
 def _with_commitments(offer: dict, moved: set[str], robots: dict[str, str],
@@ -60,10 +63,16 @@ async def _proposals(request: Request, kb: Any) -> list[dict]:
     answered = set(answers)
 
     def work() -> list[dict]:
-        offered = {r["realizes"] for r in crud.list_(kb, "recipe")
-                   if r.get("realizes") and r["id"] in
-                   {o["recipe"] for o in queries.possible_recipes(kb) if o["possible"]}}
-        return proactive.proposals(kb_state.state(kb), offered, answers)
+        service_of = {r["id"]: r["realizes"] for r in crud.list_(kb, "recipe")
+                      if r.get("realizes")}
+        offers = [o for o in _offers_now(request, kb) if o["recipe"] in service_of]
+        offered = {service_of[o["recipe"]] for o in offers if o["possible"]}
+        ready = {service_of[o["recipe"]] for o in offers if o["ready"]}
+        found = proactive.proposals(kb_state.state(kb), offered, answers)
+        # Nothing is newly proposed that a request could not start now: while a running
+        # execution holds its robots or objects (the user asked for it directly, say), the
+        # box still on the table would have proposed unpacking it again. Answered ones stay.
+        return [p for p in found if p["status"] != "proposed" or p["service"] in ready]
     found = await run_blocking(work)
     for rule in answered - set(answers):  # pruned: its context went away
         request.app.state.records.delete("proposal_answer", rule)
