@@ -25,6 +25,7 @@ from typing import Any, Generic, TypeVar
 from urllib.parse import quote
 
 import httpx
+import rdflib
 from pydantic import BaseModel, TypeAdapter
 
 from clients.sparql_results import SPARQL_FORMATS, SparqlResult
@@ -109,6 +110,11 @@ def _or_building(read: Callable[[httpx.Response], Any]) -> Callable[[httpx.Respo
 
 def _no_body(resp: httpx.Response) -> None:
     return None
+
+
+def _graph_param(graph: str | None) -> dict[str, str]:
+    """The Graph Store Protocol's graph: ``?graph=IRI``, or ``?default`` for None."""
+    return {"default": ""} if graph is None else {"graph": graph}
 
 
 def _seg(ident: str) -> str:
@@ -284,6 +290,31 @@ class _Base:
         return self._run(_Call(  # type: ignore
             "POST", "/sparql", content=update,
             headers={"Content-Type": "application/sparql-update"}, read=_no_body))
+
+    def graph(self, graph: str | None = None) -> Any:
+        """``GET /graph-store``: one of the store's graphs (its IRI), or with None the default
+        graph (the union of all), as an ``rdflib.Graph``."""
+        return self._run(_Call(  # type: ignore
+            "GET", "/graph-store", params=_graph_param(graph),
+            headers={"Accept": "application/n-triples"},
+            read=lambda resp: rdflib.Graph().parse(data=resp.text, format="nt")))
+
+    def put_graph(self, graph: str, triples: Any, *, replace: bool = True) -> Any:
+        """Replace (``replace``, ``PUT``) or add to (``POST``) the graph ``graph`` with
+        ``triples`` (an ``rdflib.Graph`` or any iterable of rdflib triples), in one
+        transaction. ``graph=None`` adds to the default graph's instances (no replace)."""
+        body = rdflib.Graph()
+        for triple in triples:
+            body.add(triple)
+        return self._run(_Call(  # type: ignore
+            "PUT" if replace else "POST", "/graph-store", params=_graph_param(graph),
+            content=body.serialize(format="nt"),
+            headers={"Content-Type": "application/n-triples"}, read=_no_body))
+
+    def delete_graph(self, graph: str) -> Any:
+        """Empty the graph ``graph``."""
+        return self._run(_Call("DELETE", "/graph-store",  # type: ignore
+                               params=_graph_param(graph), read=_no_body))
 
     def suitability(self, resolution: float | None = None) -> Any:
         """``GET /suitability``: agents, objects, the grid at ``resolution`` and the map sets

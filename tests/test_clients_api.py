@@ -211,6 +211,27 @@ def test_sparql_update_needs_the_token(client, service):
     assert not client.sparql("ASK { <urn:cassia:u> ?p ?o }").boolean
 
 
+def test_graph_store_round_trip(client):
+    history = "http://cassia.dev/graph/history"
+    before = client.graph(history)
+    knife = (rdflib.URIRef("urn:cassia:knife"), rdflib.URIRef("urn:cassia:shade"),
+             rdflib.Literal("steel"))
+    try:
+        client.put_graph(history, [knife], replace=False)  # added: the history stays
+        assert set(client.graph(history)) == set(before) | {knife}
+        assert knife in client.graph()  # the default graph is the union
+        client.put_graph(history, [knife])  # replaced
+        assert set(client.graph(history)) == {knife}
+        with pytest.raises(CassiaError) as err:
+            client.graph("urn:cassia:no-such-graph")
+        assert err.value.status == 404 and err.value.errors[0]["loc"] == ["query", "graph"]
+        client.delete_graph(history)
+        assert len(client.graph(history)) == 0
+    finally:
+        client.put_graph(history, before)  # as it was, for the other tests
+    assert set(client.graph(history)) == set(before)
+
+
 def test_unreachable_service_is_a_cassia_error():
     with CassiaClient(f"http://127.0.0.1:{free_port()}", timeout=2) as c:
         with pytest.raises(CassiaError) as err:
