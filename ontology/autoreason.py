@@ -21,10 +21,10 @@ Why this shape:
   graph stays; the error is reported by :meth:`status` and reads stop waiting for that
   revision. The next write schedules another try.
 
-One background thread runs the reasoner. A run holds the knowledge base's write lock (HermiT
-through owlready2 works on the store in place), so other reads and writes wait for it (about a
-second with the kitchen); the debounce keeps that to one run per burst. The condition below is
-never held while taking the knowledge base's lock, so the two cannot deadlock.
+One background thread runs the reasoner. A run holds the knowledge base's locks only to take
+its snapshot and to write its result (about 0.1 s of a second's run with the kitchen; see
+:mod:`ontology.reasoning`), so reads and writes go on while it computes. The condition below
+is never held while taking the knowledge base's lock, so the two cannot deadlock.
 """
 from __future__ import annotations
 

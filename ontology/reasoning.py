@@ -5,10 +5,25 @@ HermiT's result is closed under the OWL 2 RL rules too, so both give every entai
 Either way the result lands in the inferred graph only, which is cleared first, so it can
 always be rebuilt from the asserted graphs (ontology + instances). State and history are not
 reasoned over: they change often and carry no terminological knowledge.
+
+A run holds the knowledge base's locks only briefly, in three steps (a run takes about a
+second with the kitchen; holding the locks throughout stalled every read and write that long):
+
+1. *Snapshot*, under the locks: the asserted revision, then the asserted graphs as an rdflib
+   graph, so the two agree.
+2. *Compute*, with no lock held: the OWL 2 RL closure of the snapshot, for HermiT over the
+   snapshot plus HermiT's result, which it computes in a temporary in-memory owlready2 world
+   (never in the store's: its transaction would hold the store).
+3. *Write*, in one write transaction: the new inferred graph, the note of who built it and
+   the revision read in step 1. A write that landed during step 2 is not in the result and
+   leaves the store stale (:mod:`ontology.revision`), so the automatic reasoning runs again.
 """
 from __future__ import annotations
 
+import io
 import shutil
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 import owlready2
 import owlrl
@@ -19,32 +34,40 @@ from rdflib.namespace import OWL, RDF, RDFS, XSD
 from .errors import KnowledgeError
 from .vocab import CASSIA, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH
 
+if TYPE_CHECKING:
+    from .kb import KnowledgeBase
+
 _BUILTIN = (str(RDF), str(RDFS), str(OWL), str(XSD))
+# The ontologies of the temporary world HermiT runs in (never stored anywhere).
+_SNAPSHOT_ONTOLOGY = "http://cassia.dev/graph/snapshot"
+_HERMIT_ONTOLOGY = "http://cassia.dev/graph/hermit"
 
 
 def java_available() -> bool:
     return shutil.which("java") is not None
 
 
-def run_reasoner(kb, reasoner: str) -> str:
-    """Rebuild the inferred graph with ``reasoner`` ("auto", "hermit" or "owlrl")."""
+def run_reasoner(kb: KnowledgeBase, reasoner: str) -> str:
+    """Rebuild the inferred graph with ``reasoner`` ("auto", "hermit" or "owlrl"); returns
+    the one that ran. See the module docstring for the three steps and their locks."""
     if reasoner == "auto":
         reasoner = "hermit" if java_available() else "owlrl"
     if reasoner == "hermit" and not java_available():
         raise KnowledgeError("HermiT needs java on PATH", term="hermit")
+    # A write transaction only for its inter-process file lock: another process's write
+    # cannot land between reading the revision and the last triple of the snapshot. Inside an
+    # outer transaction (the first start's seeding) this joins it and sees its writes.
+    with kb._write():
+        # The revision first: a write after this point (even one in this transaction) may
+        # or may not be in the snapshot, but it leaves the store stale either way.
+        asserted = kb.revisions().asserted
+        base = _asserted(kb)
+    new = _infer(base, reasoner)
     graph = URIRef(INFERRED_GRAPH)
     # The rebuilt graph, the note of who built it and of which asserted revision land together.
     with kb._write():
-        # Read first: a write after this point (even one in this transaction) is not in the
-        # result, and it leaves the store stale.
-        asserted = kb.revisions().asserted
-        if reasoner == "hermit":
-            _hermit(kb)
-            # owlready2 keeps only HermiT's most specific new types: without the RL closure
-            # on top, "?x a :Robot" found no robot (only "a :RobotArm" did).
-            _owlrl(kb, over_inferred=True)
-        else:
-            _owlrl(kb)
+        kb.clear_inferred()
+        kb.add_triples(new, graph=INFERRED_GRAPH)
         _drop_punned_types(kb)
         kb.add_triples([(graph, CASSIA.producedBy, Literal(reasoner))], graph=INFERRED_GRAPH,
                        remove=[(graph, CASSIA.producedBy, None)])
@@ -52,7 +75,17 @@ def run_reasoner(kb, reasoner: str) -> str:
     return reasoner
 
 
-def _drop_punned_types(kb) -> None:
+def _infer(base: rdflib.Graph, reasoner: str) -> list[tuple]:
+    """Step 2, on the snapshot alone (no knowledge-base lock, no store access): the triples
+    of the new inferred graph."""
+    if reasoner == "hermit":
+        # owlready2 keeps only HermiT's most specific new types: without the RL closure
+        # on top, "?x a :Robot" found no robot (only "a :RobotArm" did).
+        return _owlrl(base, _hermit(base))
+    return _owlrl(base)
+
+
+def _drop_punned_types(kb: KnowledgeBase) -> None:
     """Capability classes are also used as values of hasCapability / requiresCapability (OWL 2
     punning). Types the reasoners then give those class names as individuals (owlready2 even
     copies a class's superclasses as rdf:type) carry no meaning here and confuse instance
@@ -63,7 +96,7 @@ def _drop_punned_types(kb) -> None:
         WHERE {{ GRAPH <{INFERRED_GRAPH}> {{ ?c a ?t }} GRAPH <{ONTOLOGY_GRAPH}> {{ ?c a owl:Class }} }}""")
 
 
-def last_reasoner(kb) -> str | None:
+def last_reasoner(kb: KnowledgeBase) -> str | None:
     """Which reasoner built the stored inferred graph (kept across restarts), if any."""
     rows = kb.query("SELECT ?r WHERE { ?g <%s> ?r }" % CASSIA.producedBy,
                     default_graph_uris=[INFERRED_GRAPH],
@@ -71,7 +104,9 @@ def last_reasoner(kb) -> str | None:
     return next((str(r[0]) for r in rows), None)
 
 
-def _asserted(kb) -> rdflib.Graph:
+def _asserted(kb: KnowledgeBase) -> rdflib.Graph:
+    """The asserted graphs (ontology + instances) as one rdflib graph (a copy: later writes
+    to the store do not change it)."""
     g = rdflib.Graph()
     for t in kb.query("CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }",
                       default_graph_uris=[ONTOLOGY_GRAPH, INSTANCES_GRAPH]).graph:
@@ -93,38 +128,44 @@ def _keep(t) -> bool:
     return not (p == RDF.type and o in (OWL.Thing, RDFS.Resource, RDFS.Class))
 
 
-def _owlrl(kb, over_inferred: bool = False) -> None:
-    """OWL 2 RL materialization (owlrl.DeductiveClosure, W3C OWL 2 RL rules) of the asserted
-    graphs, and with ``over_inferred`` of what the inferred graph holds already (HermiT's
-    classification): the inferred graph becomes everything that follows but is not asserted."""
-    base = _asserted(kb)
+def _owlrl(base: rdflib.Graph, extra: Iterable[tuple] = ()) -> list[tuple]:
+    """OWL 2 RL materialization (owlrl.DeductiveClosure, W3C OWL 2 RL rules) of ``base`` and
+    ``extra`` (HermiT's classification): everything that follows but is not asserted."""
     closed = rdflib.Graph()
     for t in base:
         closed.add(t)
-    if over_inferred:
-        for t in kb.query("CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }",
-                          default_graph_uris=[INFERRED_GRAPH]).graph:
-            closed.add(t)
+    for t in extra:
+        closed.add(t)
     owlrl.DeductiveClosure(owlrl.OWLRL_Semantics, axiomatic_triples=False,
                            datatype_axioms=False).expand(closed)
-    new = [t for t in closed if t not in base and _keep(t)]
-    with kb._write():
-        kb.clear_inferred()
-        kb.add_triples(new, graph=INFERRED_GRAPH)
+    return [t for t in closed if t not in base and _keep(t)]
 
 
-def _hermit(kb) -> None:
-    """HermiT via owlready2.sync_reasoner: inferred class and individual types (and, with
-    infer_property_values, object property values) go to the inferred ontology."""
-    world = kb._world
-    with kb._write():
-        kb.clear_inferred()
-        inferred = world.get_ontology(INFERRED_GRAPH)
-        sources = [world.get_ontology(ONTOLOGY_GRAPH), world.get_ontology(INSTANCES_GRAPH)]
+def _hermit(base: rdflib.Graph) -> rdflib.Graph:
+    """HermiT via owlready2.sync_reasoner over ``base``, in a temporary in-memory world: the
+    inferred class and individual types (and, with infer_property_values, object property
+    values) that owlready2 adds to that world, as rdflib triples. The world is closed after
+    (it holds an SQLite connection).
+
+    The snapshot goes in through the ontology's N-Triples parser, not ``Ontology.load``: load
+    also follows owl:imports, imports the Python modules an ontology names, and refuses a
+    property that is also a class, none of which the store's own world did."""
+    world = owlready2.World()  # SQLite in memory
+    try:
+        snapshot = world.get_ontology(_SNAPSHOT_ONTOLOGY)
+        snapshot.graph.parse(io.BytesIO(base.serialize(format="nt", encoding="utf-8")),
+                             format="ntriples")
+        inferred = world.get_ontology(_HERMIT_ONTOLOGY)
         try:
-            with inferred:
-                owlready2.sync_reasoner_hermit(sources, infer_property_values=True,
-                                               debug=0)
+            with inferred:  # where sync_reasoner puts its new facts
+                owlready2.sync_reasoner_hermit([snapshot], infer_property_values=True, debug=0)
         except owlready2.OwlReadyInconsistentOntologyError as exc:
             raise KnowledgeError("the ontology is inconsistent (HermiT)",
                                  term="ontology") from exc
+        out = io.BytesIO()
+        inferred.save(out, format="ntriples")
+    finally:
+        world.close()
+    result = rdflib.Graph().parse(data=out.getvalue(), format="nt")
+    result.remove((URIRef(_HERMIT_ONTOLOGY), None, None))  # owlready2's ontology declaration
+    return result

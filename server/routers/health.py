@@ -1,6 +1,6 @@
 """``/health``: liveness for the compose healthcheck, which reasoner ran, and whether the
-inferred graph is fresh. It never waits for the knowledge base's lock (a reasoning run holds it
-for a second or so): the inference state comes from what this process last saw."""
+inferred graph is fresh. It never waits for the knowledge base's lock (a long write may hold
+it): the inference state comes from what this process last saw."""
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
