@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from clients.cli import main
+from clients.cli.demo import new_delivery
 from clients.client import CassiaClient
 from test_clients_support import free_port, seeded_copy, service  # noqa: F401
 
@@ -33,12 +34,12 @@ def test_services_list_and_json(cli):
     code, out, _ = cli("services")
     assert code == 0
     assert out.splitlines()[0].split() == ["service", "recipe", "offered", "missing",
-                                           "capabilities", "busy", "now"]
+                                           "capabilities", "not", "now"]
     assert SERVICE in out and "yes" in out
     code, out, _ = cli("services", "--json")
     rows = json.loads(out)
     assert rows == [{"recipe": "unpack_groceries", "service": SERVICE, "possible": True,
-                     "missing": [], "ready": True, "busy": {}, "in_use": {}}]
+                     "missing": [], "ready": True, "busy": {}, "in_use": {}, "done": False}]
 
 
 def test_actor_offline_changes_the_offer(cli, service):
@@ -70,6 +71,12 @@ def test_request_follows_the_execution_to_the_end(cli, service):
     last = max(body["request"]["schedule"]["assignments"], key=lambda a: a["finish"])
     assert state["objects"][problem[last["task"]]["object"]]["surface"] == \
         problem[last["task"]]["surface"]
+    # Again: refused, there is nothing left to do...
+    code, _, err = cli("services", "request", SERVICE)
+    assert code == 1 and "409" in err and "sugar is already on left_cupboard_lower" in err
+    # ...until new groceries come.
+    with CassiaClient(service.url, data_dir=service.data_dir) as c:
+        new_delivery(c)
     code, out, err = cli("services", "request", SERVICE)
     assert code == 0 and "succeeded" in out and "Task  Start time(s)" in out
     assert "executing" in err  # the progress bar is on stderr
@@ -140,6 +147,16 @@ def test_demo_end_to_end(tmp_path_factory, tmp_path):
     png = tmp_path / "out" / "kitchen-gantt.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "/docs" in out
+    assert "new delivery" not in out  # the groceries were in the box
+    # A second run over the same data: the groceries are put away, so the demo brings a
+    # new delivery first (a request for work already done is refused).
+    again = subprocess.run([sys.executable, "-m", "clients.cli", "demo", "--data", str(data),
+                            "--out", str(tmp_path / "out"), "--speed", "50"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "A new delivery: coffee, juice, milk, pasta, sugar, tomato back in the grocery box" \
+        in again.stdout
+    assert "on left_cupboard_lower" in again.stdout
 
 
 def test_demo_splits_handed_over_tasks_at_the_let_go_times():
@@ -211,6 +228,7 @@ def test_ctrl_c_while_following_a_request_leaves_its_execution_running(cli, serv
         raise KeyboardInterrupt
     monkeypatch.setattr(clients.cli.services, "follow_execution", interrupted)
     with CassiaClient(service.url, data_dir=service.data_dir) as c:
+        new_delivery(c)  # earlier tests put the sugar away: its unpacking would be done
         name = one_task_service(c, "followed_sugar", 180_000.0)
         code, _, err = cli("services", "request", name)
         assert code == 130

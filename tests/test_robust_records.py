@@ -55,7 +55,10 @@ async def test_a_restart_lists_past_requests_and_executions(seeded_settings):
         assert (await client.get(f"/requests/{request['id']}")).json() == {
             **request, "status": "succeeded"}
         assert (await client.get(f"/executions/{request['execution']}/events")).text == events
-        # A second request after the restart joins the first one.
+        # A second request after the restart (new groceries came) joins the first one.
+        for obj in ("sugar", "coffee", "tomato", "pasta", "milk", "juice"):
+            await client.post("/state/events", headers=AUTH, json={
+                "entity": obj, "kind": "location", "value": "box", "relation": "inside"})
         r = await client.post(f"/services/{SERVICE}/requests", json={}, headers=AUTH)
         await wait_until_ended(client, r.json()["execution"])
         assert [e["id"] for e in (await client.get("/executions")).json()] == [

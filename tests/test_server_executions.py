@@ -236,6 +236,30 @@ async def test_offers_say_who_is_busy_and_whether_a_request_would_be_refused(see
         assert all(o["ready"] and not o["busy"] for o in (await offers()).values())
 
 
+async def test_a_request_with_nothing_left_to_do_is_refused(seeded_settings):
+    async for client in _client(app_at(seeded_settings, 3000)):
+        sugar = await service_of(client, "store_sugar", {"0", "1"})
+        first = (await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)).json()
+        await wait_for(client, first["execution"], lambda v: v["status"] == "succeeded")
+        assert (await client.get("/state")).json()["objects"]["sugar"]["surface"] == \
+            "left_cupboard_lower"
+        r = await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)
+        assert r.status_code == 409 and r.json()["type"] == "/problems/nothing-to-do", r.text
+        assert r.json()["errors"] == [{"loc": ["path", "id"],
+                                       "msg": "sugar is already on left_cupboard_lower"}]
+        assert len((await client.get("/executions")).json()) == 1  # nothing started
+        # The whole groceries recipe still has work: the other five are in the box.
+        r = await client.post(f"/services/{SERVICE}/requests", json={}, headers=AUTH)
+        assert r.status_code == 201, r.text
+        # Put back in the box, the sugar can be stored again.
+        await wait_for(client, r.json()["execution"], lambda v: v["status"] != "running")
+        back = await client.post("/state/events", headers=AUTH, json={
+            "entity": "sugar", "kind": "location", "value": "box", "relation": "inside"})
+        assert back.status_code == 201, back.text
+        r = await client.post(f"/services/{sugar}/requests", json={}, headers=AUTH)
+        assert r.status_code == 201, r.text
+
+
 async def test_requests_arriving_together_do_not_share_robots(seeded_settings):
     async for client in _client(app_at(seeded_settings, 1)):
         names = [await service_of(client, "store_sugar", {"0", "1"}),

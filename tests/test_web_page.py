@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from clients.cli.demo import new_delivery
 from clients.client import CassiaClient
 from test_clients_support import Service, seeded_copy, service  # noqa: F401
 
@@ -202,6 +203,10 @@ def test_request_fills_the_gantt_live_and_moves_objects(page, service):
         assert page.get_attribute(f"[data-kind=object][data-id={o.id}]", "data-surface") == \
             state.objects[o.id].surface
     assert_names_apart(page, service)  # the groceries in the cupboards and the fridge
+    # Asked again, there would be nothing to do: the page says so, with Request off.
+    offer = f"[data-service={SERVICE}]"
+    page.wait_for_selector(f"{offer} .done")
+    assert page.locator(f"{offer} button.request").is_disabled()
     shot(page, "web-page-executed.png")
 
 
@@ -321,6 +326,8 @@ def test_narrow_viewport_does_not_scroll_sideways(browser, service):
 def test_stream_replayed_after_a_reconnect_is_not_counted_twice(browser, service):
     """The service answers every event from the first also to a reconnecting EventSource:
     the page skips the ones it has seen (by id) and says the connection was lost meanwhile."""
+    with CassiaClient(service.url, token=service.token) as c:
+        new_delivery(c)  # an earlier test may have put the groceries away
     with open_page(browser, service.url) as page:
         first = []
 

@@ -129,9 +129,26 @@ def run(args: argparse.Namespace) -> int:
         stop_service(proc)
 
 
+def new_delivery(client: CassiaClient, recipe: str = "unpack_groceries") -> list[str]:
+    """Put the groceries the recipe unpacks back into the box where an earlier run (the
+    data directory is kept) left them elsewhere: a request for work already done is
+    refused. Returns the objects moved."""
+    moved = sorted({t.object for t in client.recipes.get(recipe).tasks if t.object})
+    where = client.state().objects
+    back = [o for o in moved if o in where and where[o].surface != "box"]
+    for obj in back:
+        client.record_event({"entity": obj, "kind": "location", "value": "box",
+                             "relation": "inside"})
+    return back
+
+
 def _demo(client: CassiaClient, args: argparse.Namespace) -> int:
     from clients.cli.services import offered
 
+    back = new_delivery(client)
+    if back:
+        print(f"\nA new delivery: {', '.join(back)} back in the grocery box (an earlier "
+              f"demo put them away).")
     rows = offered(client)
     print("\nServices offered now:")
     print(table(("service", "recipe", "offered", "missing"),

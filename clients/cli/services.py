@@ -39,16 +39,24 @@ def offered(client: CassiaClient, environment: str | None = None) -> list[dict]:
     ``in_use`` by running executions."""
     service_of = {rec.id: rec.realizes for rec in client.recipes.list()}
     return [{"recipe": o.recipe, "service": service_of.get(o.recipe), "possible": o.possible,
-             "missing": o.missing, "ready": o.ready, "busy": o.busy, "in_use": o.in_use}
-            for o in client.offers(environment)]
+             "missing": o.missing, "ready": o.ready, "busy": o.busy, "in_use": o.in_use,
+             "done": o.done} for o in client.offers(environment)]
+
+
+def _now(offer: dict) -> str:
+    """Why a request now would be refused although the service is offered, if it would."""
+    if offer["done"]:
+        return "nothing to do"
+    held = [*offer["busy"], *offer["in_use"]]
+    return f"busy: {', '.join(held)}" if held else ""
 
 
 def _list(client: CassiaClient, args: argparse.Namespace) -> int:
     rows = offered(client, args.environment)
     emit(args, rows, lambda: table(
-        ("service", "recipe", "offered", "missing capabilities", "busy now"),
+        ("service", "recipe", "offered", "missing capabilities", "not now"),
         [(o["service"], o["recipe"], "yes" if o["possible"] else "no", ", ".join(o["missing"]),
-          ", ".join([*o["busy"], *o["in_use"]])) for o in rows]))
+          _now(o)) for o in rows]))
     return OK
 
 

@@ -108,6 +108,7 @@ async function loadServices() {
       h("strong", {}, service || o.recipe), h("span", {}, `recipe ${o.recipe}`),
       !o.possible ? h("span", { class: "missing" }, `not offered: missing ${o.missing.join(", ")}`)
         : o.ready ? h("span", {}, "offered")
+        : o.done ? h("span", { class: "done" }, "offered, nothing to do now: everything is where it would put it")
         : h("span", { class: "busy", title: Object.values(o.busy).concat(Object.entries(o.in_use)
               .map(([obj, ex]) => `${obj} is still to be moved by execution ${ex}`)).join("\n") },
             `offered, busy now: ${busyText(o)}`),

@@ -5,12 +5,14 @@ auction; ``GET /requests/{id}`` shows a request again. Requests are kept in
 outlive a restart. Several may overlap: a request is planned without the robots that running
 executions still need (``excluded``: "busy in execution X"), and refused (409, ``busy``) when
 its recipe moves an object that one of them has still to move, or when nothing is left to do
-a task but busy robots.
+a task but busy robots; and (409, ``nothing-to-do``) when every object its recipe moves is
+already where the recipe would leave it.
 
 A request starts its execution at once (:mod:`server.executions`); the request names it.
 """
 from __future__ import annotations
 
+import graphlib
 import uuid
 from typing import Any
 
@@ -18,6 +20,7 @@ from fastapi import APIRouter, Body, Depends, Path, Request, Response
 
 import planner
 from ontology import crud, queries
+from ontology import state as kb_state
 from server.auth import require_write_token
 from server.composition import service_exists
 from server.deps import get_kb
@@ -62,6 +65,44 @@ def _refuse_objects_in_use(recipe: str, tasks: list[dict], busy_objects: dict[st
                                for o in clash])
 
 
+def final_places(tasks: list[dict]) -> dict[str, str]:
+    """Where the recipe's ``tasks`` leave each object they move: the surface of its last task
+    in precedence order. O(n + e) (graphlib's topological sort)."""
+    order = graphlib.TopologicalSorter({t["id"]: t.get("predecessors", []) for t in tasks})
+    by_id = {t["id"]: t for t in tasks}
+    places: dict[str, str] = {}
+    for ident in order.static_order():
+        task = by_id.get(ident)
+        if task and task.get("object") and task.get("surface"):
+            places[task["object"]] = task["surface"]
+    return places
+
+
+def already_done(tasks: list[dict], objects: dict[str, dict]) -> dict[str, str]:
+    """Where the recipe's ``tasks`` would leave each object they move, when the state
+    (``objects``: id -> {surface, ...}) has every one of them there already: its work is
+    done. Empty when it has work left; a recipe that moves no object, or whose precedence
+    has a cycle (the planner says why), always has."""
+    try:
+        places = final_places(tasks)
+    except graphlib.CycleError:
+        return {}
+    if places and all(objects.get(o, {}).get("surface") == s for o, s in places.items()):
+        return places
+    return {}
+
+
+def _refuse_nothing_to_do(recipe: str, tasks: list[dict], objects: dict[str, dict]) -> None:
+    """ApiError 409 when every object the recipe moves is already where it would leave it
+    (asking again to unpack groceries already put away)."""
+    places = already_done(tasks, objects)
+    if places:
+        raise ApiError(409, f"Nothing to do: every object recipe {recipe!r} moves is already "
+                       "where it would leave it.", kind="nothing-to-do",
+                       errors=[{"loc": ["path", "id"], "msg": f"{o} is already on {s}"}
+                               for o, s in sorted(places.items())])
+
+
 async def start_request(app: Any, kb: Any, service: str, options: ServiceRequestCreate) -> dict:
     """Plan ``service`` under the current state and start its execution; the request record.
     Raises :class:`ApiError` (404 unknown service, 409 not offered or busy, 422 bad option)."""
@@ -81,6 +122,7 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
         problem, excluded = problem_for_recipe(kb, recipe, environment=options.environment,
                                                busy=busy_robots)
         _refuse_objects_in_use(recipe, problem["tasks"], busy_objects)
+        _refuse_nothing_to_do(recipe, problem["tasks"], kb_state.state(kb)["objects"])
         try:
             schedule = planner.plan(planner.Problem.from_dict(problem), method,
                                     bid_rule=bid_rule)

@@ -17,7 +17,7 @@ from server.auth import require_write_token
 from server.deps import get_kb
 from server.errors import ApiError
 from server.knowledge import KnowledgeError, run_blocking
-from server.routers.requests import start_request
+from server.routers.requests import already_done, start_request
 from server.schemas.services import (Composition, Proposal, ServiceOffer, ServiceRequest,
                                      ServiceRequestCreate)
 
@@ -39,23 +39,26 @@ def _offers_now(request: Request, kb: Any, environment: str | None = None) -> li
     """Every recipe's offer (:func:`ontology.queries.possible_recipes`) with what running
     executions hold of it (:func:`_with_commitments`)."""
     robots, objects = request.app.state.executions.commitments()
-    moved = {r["id"]: {t["object"] for t in r["tasks"] if t.get("object")}
-             for r in crud.list_(kb, "recipe")}
-    return [_with_commitments(o, moved.get(o["recipe"], set()), robots, objects)
+    recipes = {r["id"]: r["tasks"] for r in crud.list_(kb, "recipe")}
+    where = kb_state.state(kb)["objects"]
+    return [_with_commitments(o, recipes.get(o["recipe"], []), robots, objects, where)
             for o in queries.possible_recipes(kb, environment=environment)]
 
 
-def _with_commitments(offer: dict, moved: set[str], robots: dict[str, str],
-                      objects: dict[str, str]) -> dict:
+def _with_commitments(offer: dict, tasks: list[dict], robots: dict[str, str],
+                      objects: dict[str, str], where: dict[str, dict]) -> dict:
     """``offer`` with what running executions hold of it (``busy`` actors, objects
-    ``in_use``) and whether a request now would be planned (``ready``): the checks of
-    :func:`server.routers.requests.start_request` before planning."""
+    ``in_use``), whether its work is ``done`` already, and whether a request now would be
+    planned (``ready``): the checks of :func:`server.routers.requests.start_request` before
+    planning."""
     busy = {a: f"busy in execution {robots[a]}"
             for actors in offer["actors"].values() for a in actors if a in robots}
-    in_use = {o: objects[o] for o in sorted(moved) if o in objects}
+    moved = sorted({t["object"] for t in tasks if t.get("object")})
+    in_use = {o: objects[o] for o in moved if o in objects}
     free = all(set(actors) - set(busy) for actors in offer["actors"].values())
-    return {**offer, "busy": dict(sorted(busy.items())), "in_use": in_use,
-            "ready": offer["possible"] and free and not in_use}
+    done = bool(already_done(tasks, where))
+    return {**offer, "busy": dict(sorted(busy.items())), "in_use": in_use, "done": done,
+            "ready": offer["possible"] and free and not in_use and not done}
 
 
 async def _proposals(request: Request, kb: Any) -> list[dict]:

@@ -18,9 +18,13 @@ class ServiceOffer(BaseModel):
         "execution X': a running execution still needs it)."))
     in_use: dict[str, str] = Field(default_factory=dict, description=(
         "Object the recipe moves -> the running execution that has still to move it."))
+    done: bool = Field(False, description=(
+        "Every object the recipe moves is already where it would leave it (a request now "
+        "is refused: nothing to do)."))
     ready: bool = Field(description=(
-        "A request now would be planned rather than refused as busy: possible, every task "
-        "has a capable actor that is not busy, and no object it moves is in use."))
+        "A request now would be planned rather than refused as busy or as done: possible, "
+        "every task has a capable actor that is not busy, no object it moves is in use, and "
+        "it has work left."))
 
 
 class ServiceRequestCreate(BaseModel):
