@@ -13,23 +13,55 @@ never to a robot that another running execution still needs.
 :func:`auto` (the default executor) simulates what the kitchen can simulate — its robots, and
 tasks that say which object they move — and replays anything else (a recipe a user wrote for
 objects the kitchen does not have).
+
+The kitchen starts as the knowledge base says it is (:func:`start_state`): the problem's
+objects stand where their last recorded locations are (:mod:`simulator.placement`), not in
+the grocery box the kitchen is built with, so a second execution does not "unpack" groceries
+an earlier one put away. :func:`auto` replays when the kitchen cannot place them there (a
+surface it does not have).
 """
 from __future__ import annotations
 
+import logging
 import queue
 import threading
+from collections.abc import Mapping
 from datetime import datetime, timezone
 from typing import Any
 
 import anyio
+import anyio.to_thread
 
 import planner
 
+log = logging.getLogger("server.sim_executor")
 _END = object()
 POLL_S = 0.02
 
 
 async def pybullet(runner: Any, ex: Any) -> None:
+    """Simulate the execution, from where the knowledge base says the objects are."""
+    start = await anyio.to_thread.run_sync(start_state, runner.kb, ex.problem)
+    await _simulate(runner, ex, start)
+
+
+def start_state(kb: Any, problem: dict) -> dict[str, str]:
+    """Where the problem's objects are now, by the knowledge base: object -> surface (``on``
+    or ``inside`` it alike: the kitchen stands an item on the surface of what holds it).
+    Objects without a recorded location, or no knowledge base, are left out (they start
+    where the kitchen builds them). Blocking (SPARQL): call it in a worker thread."""
+    if kb is None:
+        return {}
+    from ontology import state as kb_state
+
+    where = kb_state.state(kb)["objects"]
+    objects = sorted({t.get("object") for t in problem["tasks"]} & set(where))
+    return {obj: where[obj]["surface"] for obj in objects}
+
+
+async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
+    """Run the simulation from ``start`` and relay its events (see the module's docstring);
+    ``start`` is read once, before, so :func:`auto`'s check and the run see the same state."""
     from simulator.executor import run  # pybullet is imported only when this executor runs
 
     problem = planner.Problem.from_dict(ex.problem)
@@ -40,7 +72,7 @@ async def pybullet(runner: Any, ex: Any) -> None:
         try:
             from simulator.suitability.kitchen_policy import kitchen_handover_policy
 
-            steps = run(ex.schedule, problem, scenario=runner.scenario,
+            steps = run(ex.schedule, problem, scenario=runner.scenario, start=start,
                         handover_policy=not_borrowing_elsewhere(
                             kitchen_handover_policy(runner.scenario), runner, ex.id))
             try:
@@ -89,23 +121,49 @@ def not_borrowing_elsewhere(policy: Any, runner: Any, execution: str) -> Any:
     return without_busy
 
 
-def simulable(problem: dict, scenario: str) -> bool:
-    """Whether the simulated kitchen can run ``problem``: its robots are the kitchen's and
-    every task names an object of the kitchen and an action."""
+def simulable(problem: dict, scenario: str, start: Mapping[str, str] | None = None) -> bool:
+    """Whether the simulated kitchen can run ``problem``: its robots are the kitchen's,
+    every task names an object of the kitchen and an action, and the kitchen can put the
+    objects where ``start`` (:func:`start_state`; None: in the box) says they are. Blocking
+    when some object is out of the box (a kitchen is built to try, ~0.1 s): call it in a
+    worker thread then."""
     from simulator.layout import scenario_agents
     from simulator.world import OBJECTS
 
     robots = set(scenario_agents(scenario))
     return (all(r["id"] in robots for r in problem["robots"])
-            and all(t.get("object") in OBJECTS and t.get("action") for t in problem["tasks"]))
+            and all(t.get("object") in OBJECTS and t.get("action") for t in problem["tasks"])
+            and placeable(scenario, start or {}))
+
+
+def placeable(scenario: str, start: Mapping[str, str]) -> bool:
+    """Whether ``scenario``'s kitchen can put the objects where ``start`` says: tried in a
+    kitchen of its own, so unknown surfaces, crowded ones (no free spot) and items that
+    would not stand count alike. Builds none when every object is in the box."""
+    from simulator.placement import IN_BOX, PlacementError, place
+    from simulator.world import Kitchen
+
+    if all(surface == IN_BOX for surface in start.values()):
+        return True
+    kitchen = Kitchen(scenario)
+    try:
+        place(kitchen, start)
+    except PlacementError as exc:
+        log.info("the %s kitchen cannot start there: %s", scenario, exc)
+        return False
+    finally:
+        kitchen.close()
+    return True
 
 
 async def auto(runner: Any, ex: Any) -> None:
-    """:func:`pybullet` when the kitchen can simulate the problem, else the replay."""
+    """:func:`pybullet` when the kitchen can simulate the problem from where the knowledge
+    base says its objects are, else the replay."""
     from server.executions import replay
 
-    if simulable(ex.problem, runner.scenario):
-        await pybullet(runner, ex)
+    start = await anyio.to_thread.run_sync(start_state, runner.kb, ex.problem)
+    if await anyio.to_thread.run_sync(simulable, ex.problem, runner.scenario, start):
+        await _simulate(runner, ex, start)
     else:
         await replay(runner, ex)
 

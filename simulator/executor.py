@@ -20,14 +20,14 @@ the surface there, agent B picks it up and continues. Default: one segment.
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from planner import Problem
-from simulator import motion
+from simulator import motion, placement
 from simulator.manipulation import (destination, handover_point, pick_and_place,
                                     planned_waypoints, unreachable_segment)
 from simulator.motion import MotionError
@@ -120,8 +120,8 @@ def _assignments(schedule: Any) -> list[dict]:
 
 
 def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | None = None,
-        seed: int = 0, kitchen: Kitchen | None = None,
-        scenario: str | None = None) -> Iterator[dict]:
+        seed: int = 0, kitchen: Kitchen | None = None, scenario: str | None = None,
+        start: Mapping[str, str] | None = None) -> Iterator[dict]:
     """Execute ``schedule`` (a ``planner.Schedule`` or its dict); yield progress events.
 
     Events: ``{"event": "task_started"|"task_finished"|"object_moved"|"handover"|
@@ -130,6 +130,10 @@ def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | No
     than DISTURBED (``from``, ``position``, the other ``tasks`` running then); also in
     ``ExecutionResult.disturbances``.
     ``seed`` is accepted for API symmetry: the simulation has no randomness.
+    ``start``: where the items are when the execution begins (object -> surface, or a named
+    location on one), e.g. put away by an earlier execution; items it leaves out, or puts in
+    the box, start where the kitchen builds them (in the box). None: all in the box, the
+    world exactly as built. An item the kitchen cannot place there raises ExecutionError.
     """
     policy = handover_policy or single_agent_policy
     tasks = {t.id: t for t in problem.tasks}
@@ -146,15 +150,29 @@ def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | No
     own = kitchen is None
     if kitchen is None:
         kitchen = Kitchen(scenario or problem.metadata.get("name") or "kitchen-sim1")
-    for r in robots:
-        if r not in kitchen.mounts:
-            raise ExecutionError(f"problem.robots: {r!r} is not in the kitchen scenario")
-    kitchen.reset()
-    try:
+    try:  # a kitchen built here is closed however the run ends (also when refused)
+        for r in robots:
+            if r not in kitchen.mounts:
+                raise ExecutionError(f"problem.robots: {r!r} is not in the kitchen scenario")
+        kitchen.reset()
+        _place(kitchen, start)
+        # _loop takes the items' rest poses as it begins: after placing, which therefore
+        # is no disturbance
         yield from _loop(kitchen, plan, tasks, robots, policy)
     finally:
         if own:
             kitchen.close()
+
+
+def _place(kitchen: Kitchen, start: Mapping[str, str] | None) -> None:
+    """Put the items where ``start`` says (nothing to do, no physics step, for None or an
+    all-in-the-box start: the scenario runs stay bit-identical)."""
+    if not start:
+        return
+    try:
+        placement.place(kitchen, start)
+    except placement.PlacementError as exc:
+        raise ExecutionError(f"start: {exc}") from exc
 
 
 def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
@@ -173,7 +191,8 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
     fridge_users = 0
     now, steps = 0.0, 0
     log: list = []
-    # Where each item not in a hand came to rest, to catch items knocked by a carry.
+    # Where each item not in a hand came to rest, to catch items knocked by a carry: where
+    # it is as the run begins, so where the start placed it.
     rest = {o: np.asarray(kitchen.object_pose(o)[0], float) for o in kitchen.objects}
     knocked: dict[str, np.ndarray] = {}  # item -> where it was at the last check (moving)
     settling: set[str] = set()  # just put down
@@ -391,11 +410,12 @@ def _check_segments(segments, n: int, task_id: str) -> None:
 
 def execute(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | None = None,
             seed: int = 0, kitchen: Kitchen | None = None,
-            on_event: Callable[[dict], None] | None = None) -> ExecutionResult:
+            on_event: Callable[[dict], None] | None = None,
+            start: Mapping[str, str] | None = None) -> ExecutionResult:
     """Run :func:`run` to the end; call ``on_event`` for every event; return the result."""
     result = None
     for ev in run(schedule, problem, handover_policy=handover_policy, seed=seed,
-                  kitchen=kitchen):
+                  kitchen=kitchen, start=start):
         if on_event is not None:
             on_event(ev)
         if ev["event"] == "done":
