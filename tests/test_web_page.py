@@ -123,6 +123,34 @@ def assert_names_apart(page, service) -> None:
         assert s["y"] <= box["y"] and box["y"] + box["height"] <= s["y"] + s["height"], obj
 
 
+def test_recording_where_an_object_is_now(page, service):
+    page.fill("#token", service.token)
+    page.click("#token-form button")
+    with CassiaClient(service.url) as c:
+        was = c.state().objects["pasta"]
+    page.click("[data-kind=object][data-id=pasta]")
+    assert page.locator("#move-to").input_value() == was.surface  # where it is now
+    try:
+        page.select_option("#move-to", "table")
+        page.click("#move-object button")
+        page.wait_for_function("document.querySelector('[data-kind=object][data-id=pasta]')"
+                               ".dataset.surface === 'table'")
+        page.wait_for_selector("#move-to:enabled")  # the details show the move
+        assert "on table" in page.inner_text("#details")
+        assert page.locator("#move-to").input_value() == "table"
+        with CassiaClient(service.url) as c:
+            now = c.state().objects["pasta"]
+        assert (now.relation, now.surface) == ("on", "table")
+    finally:
+        page.select_option("#move-to", "box")
+        page.click("#move-object button")
+        page.wait_for_function("document.querySelector('[data-kind=object][data-id=pasta]')"
+                               ".dataset.surface === 'box'")
+    with CassiaClient(service.url) as c:
+        back = c.state().objects["pasta"]
+    assert (back.relation, back.surface) == ("inside", "box")  # a box holds things inside
+
+
 def test_taking_an_actor_offline_recolours_it(page, service):
     page.fill("#token", service.token)
     page.click("#token-form button")

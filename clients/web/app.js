@@ -54,6 +54,7 @@ async function showDetails(kind, record) {
   if (kind === "object") {
     const where = kitchen.where[record.id];
     if (where) facts.append(h("dt", {}, "where"), h("dd", {}, `${where.relation} ${where.surface}`));
+    parts.push(moveForm(record.id, where));
   }
   if (kind === "surface") {
     const here = Object.entries(kitchen.where).filter(([, w]) => w.surface === record.id).map(([o]) => o);
@@ -81,6 +82,35 @@ async function showDetails(kind, record) {
     } }, up ? "Take offline" : "Bring online"));
   }
   box.replaceChildren(...parts);
+}
+
+// Tell the knowledge base an object is somewhere else (it was moved by hand, new groceries
+// came): a location event. The places are the surfaces and what holds them (the fridge).
+function moveForm(id, where) {
+  const holders = model.surfaces.map((s) => s.part_of).filter((w) => w && !model.surfaces.some((s) => s.id === w));
+  const places = [...new Set([...model.surfaces.filter((s) => s.type !== "Location").map((s) => s.id), ...holders])].sort();
+  const select = h("select", { id: "move-to", "aria-label": `where ${id} is now` },
+    ...places.map((p) => h("option", { value: p, ...(where?.surface === p ? { selected: "" } : {}) }, p)));
+  return h("form", { id: "move-object", onsubmit: (e) => { e.preventDefault(); moveObject(id, select.value); } },
+    h("label", {}, "now on or in ", select), " ", h("button", { type: "submit" }, "Record the move"));
+}
+
+async function moveObject(id, surface) {
+  const holder = model.surfaces.find((s) => s.id === surface);
+  const relation = ["Box", "Cupboard"].includes(holder?.type) ? "inside" : "on";
+  const controls = [$("#move-object button"), $("#move-to")];
+  controls.forEach((c) => { c.disabled = true; }); // until the details show the move
+  try {
+    await api("state/events", { method: "POST", json: { entity: id, kind: "location", value: surface, relation } });
+    model.state = await api("state");
+    kitchen.placeObjects(model.state.objects);
+    await loadServices(); // e.g. groceries back in the box: unpacking has work again
+    await showDetails("object", model.objectList.find((o) => o.id === id));
+    $("#move-to")?.focus();
+  } catch (e) {
+    $("#details").append(h("p", { class: "error" }, describe(e)));
+    controls.forEach((c) => { c.disabled = false; });
+  }
 }
 
 async function setAvailable(id, available) {
