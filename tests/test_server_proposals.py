@@ -82,10 +82,10 @@ async def test_no_proposal_while_the_service_already_runs(slow_kitchen):
     assert (await kitchen.post(f"/services/proposals/{RULE}/accept",
                                headers=AUTH)).status_code == 404
     await kitchen.post(f"/executions/{r.json()['execution']}/cancel", headers=AUTH)
-    for _ in range(500):  # the cancel lands within a few event-loop turns
-        if (await kitchen.get(f"/executions/{r.json()['execution']}")).json()["status"] != "running":
-            break
-        await anyio.sleep(0.01)
+    with anyio.fail_after(60):  # a bound, not a measure: the cancel lands in a few turns
+        while (await kitchen.get(f"/executions/{r.json()['execution']}")).json()["status"] \
+                == "running":
+            await anyio.sleep(0.01)
     assert (await proposals(kitchen))[RULE]["status"] == "proposed"  # nothing moved: again
 
 
