@@ -254,3 +254,47 @@ def test_a_finished_task_is_kept_whole_or_not_at_all(tmp_path, robust_seeded_kb)
         assert len(shown) == 1 and done == shown  # the knowledge base and the record agree
     finally:
         svc.stop()
+
+
+def test_a_graph_put_during_kill_9_lands_whole_or_not_at_all(tmp_path,
+                                                            robust_seeded_kb):  # noqa: F811
+    import threading
+
+    data = seeded_data_dir(tmp_path, robust_seeded_kb)
+    svc = Service(data, tmp_path / "service.log").start()
+    url, graph = f"{svc.url}/graph-store", {"graph": "http://cassia.dev/graph/history"}
+    headers = {**AUTH, "Content-Type": "application/n-triples"}
+
+    def body(tag: str, n: int) -> str:
+        return "".join(f'<http://example.org/{tag}{i}> <http://example.org/p> "{i}" .\n'
+                       for i in range(n))
+
+    def put_big() -> None:
+        try:  # the server dies under it
+            httpx.put(url, params=graph, content=body("new", 40_000), headers=headers,
+                      timeout=HTTP_S)
+        except httpx.TransportError:
+            pass
+
+    try:
+        r = httpx.put(url, params=graph, content=body("old", 2_000), headers=headers,
+                      timeout=HTTP_S)
+        assert r.status_code == 204, r.text
+        big = threading.Thread(target=put_big, daemon=True)
+        big.start()
+        time.sleep(1.0)  # the 40,000-triple PUT takes seconds: killed on its way somewhere
+    finally:
+        svc.kill()
+    big.join(HTTP_S)
+    assert integrity(data / KB_FILE) == "ok"
+    svc.start()  # on a port of its own
+    try:
+        text = httpx.get(f"{svc.url}/graph-store", params=graph,
+                         headers={"Accept": "application/n-triples"}, timeout=HTTP_S).text
+        subjects = {line.split()[0] for line in text.splitlines()
+                    if line.startswith("<http://example.org/")}  # not the graph's declaration
+        # one graph or the other, whole
+        assert subjects in ({f"<http://example.org/old{i}>" for i in range(2_000)},
+                            {f"<http://example.org/new{i}>" for i in range(40_000)})
+    finally:
+        svc.stop()
