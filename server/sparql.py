@@ -167,6 +167,14 @@ def _tsv(result: Any) -> bytes:
     return ("\n".join(lines) + "\n").encode("utf-8")
 
 
+def not_acceptable(accept: str | None, offers: tuple[Offer, ...], what: str) -> ApiError:
+    """The 406 answered when none of ``offers`` suits ``accept``; names what is offered."""
+    return ApiError(406, f"None of Accept {accept!r} can be produced for {what}.",
+                    errors=[{"loc": ["header", "Accept"], "msg": "no acceptable format; offered: "
+                             + ", ".join(dict.fromkeys(o.accept for o in offers))}],
+                    kind="not-acceptable")
+
+
 def offers_for(result_type: str) -> tuple[Offer, ...]:
     return RESULT_OFFERS if result_type in ("SELECT", "ASK") else GRAPH_OFFERS
 

@@ -74,23 +74,17 @@ async def get_graph(request: Request, graph: str | None = _PARAMS["graph"],
     accept = request.headers.get("accept")
     offer = choose(accept, sparql.GRAPH_OFFERS)
     if offer is None:
-        raise ApiError(406, f"None of Accept {accept!r} can be produced for a graph.",
-                       kind="not-acceptable",
-                       errors=[{"loc": ["header", "Accept"], "msg": "offered: " + ", ".join(
-                           dict.fromkeys(o.accept for o in sparql.GRAPH_OFFERS))}])
+        raise sparql.not_acceptable(accept, sparql.GRAPH_OFFERS, "a graph")
     if target in (None, INFERRED_GRAPH):  # read-your-writes, as the SPARQL endpoint
         await run_blocking(kb.wait_fresh)
 
     def work() -> bytes:
-        result = kb.query(_ALL, default_graph_uris=[target] if target else (),
-                          timeout_s=settings.sparql_timeout_s, await_inference=False)
-        out = rdflib.Graph()
+        graph = kb.query(_ALL, default_graph_uris=[target] if target else (),
+                         timeout_s=settings.sparql_timeout_s, await_inference=False).graph
         for prefix, namespace in PREFIXES.items():
             if prefix:
-                out.bind(prefix, namespace)
-        for triple in result.graph:
-            out.add(triple)
-        return out.serialize(format=offer.format, encoding="utf-8")
+                graph.bind(prefix, namespace)
+        return graph.serialize(format=offer.format, encoding="utf-8")
     return Response(await run_blocking(work), media_type=offer.content_type,
                     headers={"Vary": "Accept"})
 

@@ -172,10 +172,7 @@ def _describe_service(request: Request) -> Response:
 
 
 def _not_acceptable(accept: str | None) -> ApiError:
-    return ApiError(406, f"None of Accept {accept!r} can be produced for this query.",
-                    errors=[{"loc": ["header", "Accept"], "msg": "no acceptable format; offered: "
-                             + ", ".join(dict.fromkeys(o.accept for o in sparql.ALL_OFFERS))}],
-                    kind="not-acceptable")
+    return sparql.not_acceptable(accept, sparql.ALL_OFFERS, "this query")
 
 
 async def _apply_update(request: Request, op: sparql.Operation, kb: Any,
