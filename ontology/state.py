@@ -39,15 +39,16 @@ def _validate(kb, entity: str, kind: str, value, relation: str | None):
     if not bool(kb.query("ASK { ?s a ?t }", init_bindings={"s": subject}).askAnswer):
         raise KnowledgeError(f"unknown object or actor {entity!r}", term=entity)
     if kind == "location":
-        rel = RELATIONS.get(relation or "on")
-        if rel is None:
+        if relation is not None and relation not in RELATIONS:
             raise KnowledgeError(f"relation must be 'on' or 'inside', not {relation!r}",
                                  term="relation")
         place = terms.individual(value, "value") if isinstance(value, str) else None
         if place is None or not bool(kb.query("ASK { ?s a ?t }",
                                                init_bindings={"s": place}).askAnswer):
             raise KnowledgeError(f"unknown surface {value!r}", term=str(value))
-        _refuse_cycle(kb, subject, place, relation or "on")
+        relation = relation or default_relation(kb, place)
+        rel = RELATIONS[relation]
+        _refuse_cycle(kb, subject, place, relation)
         return subject, [(subject, rel, place)], Literal(terms.local(place)), rel
     if kind == "availability":
         if not terms.is_instance(kb, subject, CASSIA.Actor):
@@ -69,6 +70,12 @@ def _validate(kb, entity: str, kind: str, value, relation: str | None):
     if not isinstance(value, str) or not value:
         raise KnowledgeError(f"{kind} state must be a non-empty string", term="value")
     return subject, [(subject, _PRED[kind], Literal(value))], Literal(value), None
+
+
+def default_relation(kb, place: URIRef) -> str:
+    """How an object put on ``place`` is there when nobody says: inside a container (the
+    box, a cupboard, the fridge), on anything else (a shelf, the table)."""
+    return "inside" if terms.is_instance(kb, place, CASSIA.Container) else "on"
 
 
 def _refuse_cycle(kb, subject: URIRef, place: URIRef, relation: str) -> None:

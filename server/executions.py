@@ -393,7 +393,8 @@ class ExecutionRunner:
                                    ident=action_name(ex.id, task))
             if obj and surface:
                 try:
-                    kb_state.record_event(self.kb, obj, "location", surface, relation="on",
+                    # "inside" the fridge or the box, "on" a shelf (state.default_relation)
+                    kb_state.record_event(self.kb, obj, "location", surface,
                                           at=progress["finished"])
                 except KnowledgeError as exc:
                     log.warning("execution %s: location of %s not recorded: %s", ex.id, obj, exc)

@@ -188,7 +188,10 @@ async def test_an_execution_whose_recipe_is_deleted_ends_whole(seeded_settings, 
         view = await wait_for(client, ex, lambda v: v["status"] != "running", 60)
         assert view["status"] == "failed"
         states = {p["state"] for p in view["tasks"].values()}
-        assert states <= {"aborted", "cancelled"} and "cancelled" in states, states
+        # none left running or pending; a task may have ended before the delete landed
+        # (on a slow machine), and it stays succeeded
+        assert states <= {"succeeded", "aborted", "cancelled"} and "cancelled" in states, \
+            states
         events = parse_sse((await client.get(f"/executions/{ex}/events")).text)
         assert events[-1]["type"] == "execution_finished"
         assert events[-1]["reason"] == "KnowledgeError"

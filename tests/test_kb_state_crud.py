@@ -32,6 +32,22 @@ def test_state_now_and_at_time(kb):
     assert hist == ["box", "table", "left_cupboard_lower"]  # kept forever, in order
 
 
+def test_a_location_without_relation_is_inside_a_container_and_on_anything_else(kb):
+    t = T0 + timedelta(minutes=3)
+    state.record_event(kb, "milk", "location", "fridge", at=t)
+    state.record_event(kb, "juice", "location", "box", at=t)
+    state.record_event(kb, "tomato", "location", "right_cupboard_middle", at=t)
+    state.record_event(kb, "pasta", "location", "table", at=t)
+    objects = state.state(kb)["objects"]
+    assert objects["milk"] == {"relation": "inside", "surface": "fridge"}
+    assert objects["juice"] == {"relation": "inside", "surface": "box"}
+    assert objects["tomato"] == {"relation": "on", "surface": "right_cupboard_middle"}
+    assert objects["pasta"] == {"relation": "on", "surface": "table"}
+    # a relation given is kept, even against the default
+    state.record_event(kb, "pasta", "location", "box", relation="on", at=t)
+    assert state.state(kb)["objects"]["pasta"] == {"relation": "on", "surface": "box"}
+
+
 def test_backdated_event_changes_history_not_present(kb):
     state.record_event(kb, "cooker", "device", "on", at=T0 + timedelta(hours=2))
     state.record_event(kb, "cooker", "device", "off", at=T0 + timedelta(hours=1))

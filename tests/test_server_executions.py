@@ -90,7 +90,7 @@ async def test_request_to_execution_to_state(seeded_settings):
                           for a in assignments)
         assert await actions(client) == expected
 
-        # Each object ends on the surface of its last task.
+        # Each object ends on the surface of its last task: inside the fridge, on a shelf.
         last: dict[str, tuple[float, str]] = {}
         finish = {a["task"]: a["finish"] for a in assignments}
         for task in record["problem"]["tasks"]:
@@ -99,7 +99,8 @@ async def test_request_to_execution_to_state(seeded_settings):
                                            (finish[task["id"]], task["surface"]))
         now = (await client.get("/state")).json()["objects"]
         for obj, (_, surface) in last.items():
-            assert now[obj] == {"relation": "on", "surface": surface}, obj
+            relation = "inside" if surface == "fridge" else "on"
+            assert now[obj] == {"relation": relation, "surface": surface}, obj
         assert any(before[obj]["surface"] != now[obj]["surface"] for obj in last)
 
 

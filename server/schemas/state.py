@@ -49,7 +49,9 @@ class StateEventCreate(BaseModel):
     kind: Literal["location", "door", "device", "availability"]
     value: str | StrictBool = Field(description="location: a surface id; door: open/closed; "
                                           "device: its state; availability: true/false.")
-    relation: Literal["on", "inside"] | None = Field(None, description="For a location.")
+    relation: Literal["on", "inside"] | None = Field(
+        None, description="For a location: on the place or inside it; by default inside a "
+                          "Container (the box, a cupboard, the fridge), on anything else.")
     at: IsoTime | None = Field(None, description="When (default now); with a time zone.")
 
 
