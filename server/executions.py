@@ -3,10 +3,10 @@ hands the schedule to execution and follows it).
 
 An :class:`ExecutionRunner` (a lifespan startable, on ``app.state.executions``) runs each
 execution as a task of its own, so several overlap in time. Two executors (setting
-``executor``): :func:`replay` follows the schedule's timeline (task starts and finishes, in
-schedule order, at ``execution_time_scale`` simulated seconds per wall second) without
-physics; ``"pybullet"`` runs it in the simulated kitchen (:mod:`server.sim_executor`), where a
-task can fail.
+``executor``): ``"replay"`` follows the schedule's timeline without physics
+(:mod:`server.replay_executor`); ``"pybullet"`` runs it in the simulated kitchen
+(:mod:`server.sim_executor`), where a task can fail. An execution's record is
+:class:`server.execution_record.Execution`.
 
 Every finished task is kept in the knowledge base as an action (task, performer, from when to
 when, outcome: KnowRob's episodic memory) and its object's new location as a state event, at
@@ -27,9 +27,8 @@ from __future__ import annotations
 
 import logging
 import uuid
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Mapping
+from collections.abc import Awaitable, Callable, Iterable, Mapping
 from contextlib import AsyncExitStack
-from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Any
 
@@ -41,126 +40,15 @@ from ontology import KnowledgeError
 from ontology import state as kb_state
 from ontology import terms
 from server.execution_devices import DoorKeeper
+from server.execution_record import (TERMINAL, Execution, action_name, problem_task,
+                                     task_id, task_object)
 from server.records import RecordStore
+from server.replay_executor import replay
 
 log = logging.getLogger("server.executions")
-TERMINAL = ("succeeded", "failed", "cancelled", "interrupted")
-
-
-@dataclass
-class Execution:
-    """One execution's live record; ``events`` is its whole stream so far."""
-
-    id: str
-    request: str
-    recipe: str
-    schedule: dict
-    problem: dict
-    status: str = "running"
-    tasks: dict[str, dict] = field(default_factory=dict)
-    events: list[dict] = field(default_factory=list)
-    scope: anyio.CancelScope | None = None
-    store: RecordStore | None = None
-    put_down: dict[str, str] = field(default_factory=dict)  # object -> surface, mid-task
-    _wake: anyio.Event = field(default_factory=anyio.Event)
-
-    def emit(self, kind: str, **data: Any) -> None:
-        self.events.append({"seq": len(self.events), "type": kind,
-                            "at": datetime.now(timezone.utc).isoformat(), **data})
-        self.save()
-        self._wake.set()
-        self._wake = anyio.Event()
-
-    def save(self) -> None:
-        """Keep the record as it is now (a no-op without a store)."""
-        if self.store is not None:
-            self.store.put("execution", self.id, {**self.view(), "problem": self.problem,
-                                                  "events": self.events})
-
-    @classmethod
-    def restored(cls, doc: dict, store: RecordStore | None,
-                 recorded: Callable[["Execution", str], dict | None] = lambda ex, task: None
-                 ) -> "Execution":
-        """A saved record, back after a restart. Not ended then = the process died during
-        it: ``interrupted``, and so are its running tasks (pending ones ``cancelled``) but
-        those whose end the knowledge base has: ``recorded(execution, task)`` gives that
-        action (:func:`ontology.state.actions`' dict) or None. Such a task died between
-        its action's write and the record's save; it gets the action's outcome and a
-        ``task_finished`` event marked ``recovered``, as the knowledge base says it ended."""
-        ex = cls(id=doc["id"], request=doc["request"], recipe=doc["recipe"],
-                 schedule=doc["schedule"], problem=doc.get("problem", {}), status=doc["status"],
-                 tasks=doc["tasks"], events=doc["events"], store=store)
-        if ex.status not in TERMINAL:
-            for task, progress in ex.tasks.items():
-                progress.pop("finishing", None)
-                action = recorded(ex, task) if progress["state"] == "running" else None
-                if action is not None:
-                    progress.update(state=action["outcome"], finished=action["end"])
-                    ex.emit("task_finished", task=task, robot=action["performer"],
-                            outcome=action["outcome"], recovered=True)
-                elif progress["state"] in ("running", "pending"):
-                    progress["state"] = ("interrupted" if progress["state"] == "running"
-                                         else "cancelled")
-            ex.status = "interrupted"
-            ex.emit("execution_finished", status="interrupted")
-        return ex
-
-    async def stream(self) -> AsyncIterator[dict]:
-        """Every event from the first, then live ones until the execution ends."""
-        seen = 0
-        while True:
-            wake = self._wake
-            while seen < len(self.events):
-                yield self.events[seen]
-                seen += 1
-            if self.status in TERMINAL:
-                return
-            await wake.wait()
-
-    def view(self) -> dict:
-        return {"id": self.id, "request": self.request, "recipe": self.recipe,
-                "status": self.status, "tasks": self.tasks, "schedule": self.schedule}
 
 
 Executor = Callable[["ExecutionRunner", Execution], Awaitable[None]]
-
-
-async def replay(runner: "ExecutionRunner", ex: Execution) -> None:
-    """Follow the schedule's timeline: finishes before starts at equal times."""
-    tasks = {t["id"]: t for t in ex.problem["tasks"]}
-    timeline = sorted([(a["finish"], 0, a) for a in ex.schedule["assignments"]] +
-                      [(a["start"], 1, a) for a in ex.schedule["assignments"]],
-                      key=lambda e: (e[0], e[1]))
-    doors = await anyio.to_thread.run_sync(runner.doors.session, ex.problem)
-    refused: dict[str, str] = {}  # task -> why it was not done
-    origin = anyio.current_time()
-    try:
-        for sim_time, is_start, a in timeline:
-            await anyio.sleep_until(origin + sim_time / runner.time_scale)
-            progress = ex.tasks[a["task"]]
-            if is_start:
-                error = (await runner.refusal(ex, a["task"], [a["robot"]], refused)
-                         or await doors.start(a["task"]))
-                progress.update(state="running", started=datetime.now(timezone.utc))
-                ex.emit("task_started", task=a["task"], robot=a["robot"], sim_time=sim_time)
-                if error:  # robot offline, task before it not done, door not confirmed
-                    refused[a["task"]] = error
-                    await runner.finish(ex, a["task"], "failed", None, None,
-                                        {"robot": a["robot"], "sim_time": sim_time,
-                                         "error": error})
-            elif progress["state"] == "running":
-                error = await runner.went_offline([a["robot"]])
-                if error:
-                    refused[a["task"]] = error
-                await runner.finish(ex, a["task"], "failed" if error else "succeeded",
-                                    None if error else tasks[a["task"]].get("object"),
-                                    tasks[a["task"]].get("surface"),
-                                    {"robot": a["robot"], "sim_time": sim_time,
-                                     **({"error": error} if error else {})})
-                await doors.end(a["task"])
-    finally:
-        with anyio.CancelScope(shield=True):
-            await doors.close()
 
 
 def executor_for(name: str) -> Executor:
@@ -278,7 +166,7 @@ class ExecutionRunner:
         """Why ``task`` must not be done now ("" when it may): a task before it was not
         done (``refused``: task -> why), or one of its ``robots`` is offline (an actor taken
         out of service used to go on with its tasks)."""
-        before = sorted(p for p in _problem_task(ex, task).get("predecessors", [])
+        before = sorted(p for p in problem_task(ex, task).get("predecessors", [])
                         if p in refused)
         if before:
             return f"task {before[0]} before it was not done"
@@ -371,7 +259,7 @@ class ExecutionRunner:
     def _recorded(self, ex: Execution, task: str) -> dict | None:
         """The action ``ex``'s ``task`` was kept as by :meth:`record`, or None."""
         name = str(terms.individual(action_name(ex.id, task)))
-        kept = kb_state.actions(self.kb, task=_task_id(ex, task))
+        kept = kb_state.actions(self.kb, task=task_id(ex, task))
         return next((a for a in kept if a["action"] == name), None)
 
     async def record(self, ex: Execution, task: str, progress: dict, outcome: str,
@@ -386,7 +274,7 @@ class ExecutionRunner:
                 write_both()
 
         def write_both() -> None:
-            kb_state.record_action(self.kb, _task_id(ex, task),
+            kb_state.record_action(self.kb, task_id(ex, task),
                                    progress.get("agents") or progress["robot"],
                                    progress.get("started") or progress["finished"],
                                    progress["finished"], outcome,
@@ -399,26 +287,6 @@ class ExecutionRunner:
                 except KnowledgeError as exc:
                     log.warning("execution %s: location of %s not recorded: %s", ex.id, obj, exc)
         await anyio.to_thread.run_sync(write)
-
-
-def action_name(execution: str, task: str) -> str:
-    """The local name of the action that ``execution``'s ``task`` is kept as: one per task
-    and execution, so that a restart can tell whether a task's end was kept."""
-    return f"action_{execution}_task_{task}"
-
-
-def _problem_task(ex: Execution, task: str) -> dict:
-    """``ex``'s ``task`` as its problem gives it ({} if it does not)."""
-    return next((t for t in ex.problem.get("tasks", []) if t["id"] == task), {})
-
-
-def task_object(ex: Execution, task: str) -> str | None:
-    """The object ``ex``'s ``task`` moves, if it says."""
-    return _problem_task(ex, task).get("object")
-
-
-def _task_id(ex: Execution, task: str) -> str:
-    return f"{ex.recipe}.task_{task}"
 
 
 def startable(app: Any) -> ExecutionRunner:

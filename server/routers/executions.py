@@ -10,7 +10,7 @@ from sse_starlette.sse import EventSourceResponse
 
 from server.auth import require_write_token
 from server.errors import ApiError
-from server.executions import Execution as Live
+from server.execution_record import Execution as Live
 from server.executions import ExecutionRunner
 from server.schemas.executions import Execution
 

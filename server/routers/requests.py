@@ -26,7 +26,7 @@ from server.auth import require_write_token
 from server.composition import service_exists
 from server.deps import get_kb
 from server.errors import ApiError
-from server.executions import TERMINAL
+from server.execution_record import TERMINAL
 from server.knowledge import KnowledgeError, run_blocking
 from server.planning import problem_for_recipe
 from server.recipe_state import (already_done, done_objects, offer_for_what_is_left,
