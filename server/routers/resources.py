@@ -134,12 +134,6 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
     async def delete_one(request: Request, id: str = Path(),
                          kb: Any = Depends(get_kb)) -> Response:
         runner = getattr(request.app.state, "executions", None)
-        if runner is not None and (execution := runner.needing(kind, id)):
-            # Deleting it under a running execution failed that execution half-way.
-            raise ApiError(409, f"The {kind} {id!r} is needed by running execution "
-                           f"{execution}; cancel it or wait for its end.", kind="conflict",
-                           errors=[{"loc": ["path", "id"],
-                                    "msg": f"in use by execution {execution}"}])
 
         def write() -> None:
             with kb.transaction():
@@ -150,7 +144,19 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
                                    "delete or change those first.", kind="conflict",
                                    errors=[{"loc": ["path", "id"], "msg": "in use"}])
                 crud.delete(kb, kind, id)
-        await run_blocking(write)
+        if runner is None:
+            await run_blocking(write)
+            return Response(status_code=204)
+        # Under the admission lock: a request admitted between the check and the delete
+        # would begin an execution that loses the record half-way.
+        async with runner.admission:
+            if execution := runner.needing(kind, id):
+                # Deleting it under a running execution failed that execution half-way.
+                raise ApiError(409, f"The {kind} {id!r} is needed by running execution "
+                               f"{execution}; cancel it or wait for its end.", kind="conflict",
+                               errors=[{"loc": ["path", "id"],
+                                        "msg": f"in use by execution {execution}"}])
+            await run_blocking(write)
         return Response(status_code=204)
 
     return router
