@@ -72,6 +72,7 @@ def draw_gantt(schedule: dict, path: str | Path, *, title: str | None = None,
         ax.set_title(title)
     ax.grid(axis="x", linestyle=":", linewidth=0.5)
     fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     # SVG keeps labels as text (searchable, styleable by the web page), not glyph paths.
     with plt.rc_context({"svg.fonttype": "none"}):
         fig.savefig(path)

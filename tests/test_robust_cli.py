@@ -45,7 +45,8 @@ def cases(d) -> list[tuple[tuple[str, ...], int, str]]:
         (("plan", str(d / "binary.json")), 2, "UTF-8"),
         (("plan", str(d)), 2, "cannot read"),
         (("plan", "--scenario", "kitchen-sim1", "--time-limit", "-3"), 2, "--time-limit"),
-        (("plan", "--scenario", "kitchen-sim1", "--gantt", str(d / "no" / "dir" / "g.png")),
+        # a missing directory is made; one under a file cannot be
+        (("plan", "--scenario", "kitchen-sim1", "--gantt", str(d / "list.json" / "g.png")),
          2, "--gantt"),
         (("sparql", "--file", str(d / "missing.rq"), "--url", dead), 2, "missing.rq"),
         (("sparql", "--file", str(d / "binary.rq"), "--url", dead), 2, "UTF-8"),

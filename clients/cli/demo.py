@@ -22,8 +22,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from clients.cli.paths import directory_problem
 from clients.client import CassiaClient, CassiaError
-from clients.console import (FAILED, OK, follow_execution, port_number, positive_float, report,
+from clients.console import (BAD_INPUT, FAILED, OK, follow_execution, port_number, positive_float, report,
                              schedule_table, table)
 
 SERVICE = "unpack_groceries_service"
@@ -103,6 +104,10 @@ def planned_places(tasks: list[dict[str, Any]], assignments: list[dict[str, Any]
 
 
 def run(args: argparse.Namespace) -> int:
+    for option, path in (("--data", args.data), ("--out", args.out)):
+        if why := directory_problem(path):  # before the service starts (and seeds --data)
+            print(f"cassia demo: {option} {path}: {why}", file=sys.stderr)
+            return BAD_INPUT
     log_path = args.out / "demo-service.log"
     from ontology import STORE_FILE
     first = "" if (args.data / STORE_FILE).exists() else "its first start seeds the kitchen; "

@@ -11,6 +11,8 @@ import sys
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
+from clients.cli.paths import directory_problem
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from clients.console import positive_float
@@ -48,8 +50,8 @@ def _store_path(data: str | None) -> str | None:
 
     if not data:
         return None
-    if Path(data).exists() and not Path(data).is_dir():
-        raise _BadData(f"--data {data}: not a directory")
+    if why := directory_problem(Path(data)):
+        raise _BadData(f"--data {data}: {why}")
     return str(Path(data) / STORE_FILE)
 
 

@@ -10,7 +10,9 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
+from clients.cli.paths import file_problem
 from planner import (BID_RULES, DEFAULT_BID_RULE, DEFAULT_METHOD, METHODS, SCENARIOS, Problem,
                      ProblemError, Schedule, load_scenario, plan, scenario_info)
 
@@ -47,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.gantt and not args.gantt.lower().endswith((".png", ".svg")):
         print(f"cassia plan: --gantt file must end in .png or .svg: {args.gantt}", file=sys.stderr)
+        return 2
+    if args.gantt and (why := file_problem(Path(args.gantt))):
+        print(f"cassia plan: --gantt {args.gantt}: {why}", file=sys.stderr)
         return 2
     try:
         problem = load_scenario(args.scenario) if args.scenario else _read(args.problem)

@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from clients.cli.paths import directory_problem
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -34,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
         print(f"cassia serve: bad setting: {problems}", file=sys.stderr)
+        return 2
+    if why := directory_problem(Path(settings.data_dir)):
+        print(f"cassia serve: --data {settings.data_dir}: {why}", file=sys.stderr)
         return 2
     try:
         with data_dir_lock(settings):

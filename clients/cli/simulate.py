@@ -16,6 +16,8 @@ import json
 import sys
 from pathlib import Path
 
+from clients.cli.paths import directory_problem, file_problem
+
 
 _DEFAULT_HYSTERESIS = 0.05  # = simulator.suitability.kitchen_policy.DEFAULT_HYSTERESIS (tested)
 
@@ -69,11 +71,10 @@ def run(args: argparse.Namespace) -> int:
     if args.gantt is not None and args.gantt.suffix.lower() != ".png":
         return _fail(f"--gantt: {str(args.gantt)!r} must end in .png")
     # Outputs that cannot be written are said now, not after minutes of simulation.
-    if args.gantt is not None and args.gantt.is_dir():
-        return _fail(f"--gantt: {str(args.gantt)!r} is a directory")
-    if args.suitability is not None and args.suitability.exists() \
-            and not args.suitability.is_dir():
-        return _fail(f"--suitability: {str(args.suitability)!r} is not a directory")
+    if args.gantt is not None and (why := file_problem(args.gantt)):
+        return _fail(f"--gantt: {str(args.gantt)!r}: {why}")
+    if args.suitability is not None and (why := directory_problem(args.suitability)):
+        return _fail(f"--suitability: {str(args.suitability)!r}: {why}")
 
     from simulator.reach import export_reach
 
