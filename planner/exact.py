@@ -22,7 +22,8 @@ from __future__ import annotations
 import math
 import threading
 
-from planner.model import DEADLINE_TOLERANCE, Problem, longest_distance, time_horizon
+from planner.horizon import longest_distance, time_horizon
+from planner.model import DEADLINE_TOLERANCE, Problem
 from planner.timing import TravelTable, earliest_times
 
 SCALE = 1000  # ms

@@ -27,3 +27,11 @@ export async function keepingFocus(box, wanted, render) {
   const next = li && ([...li.querySelectorAll("button")].find((b) => !b.disabled) || li);
   next?.focus();
 }
+
+export const $ = (sel) => document.querySelector(sel);
+
+// One of the page's status lines (an element with role="status"): its text, red when `error`.
+export function status(sel, text, error = false) {
+  $(sel).textContent = text;
+  $(sel).classList.toggle("error", error);
+}
