@@ -59,3 +59,23 @@ async def test_a_request_is_not_admitted_between_a_delete_check_and_the_delete(
         else:  # only M2 reaches the right cupboard: refused, naming why
             assert r.status_code in (409, 422), r.text
             assert r.json()["errors"], r.text
+
+
+async def test_a_device_that_is_also_a_place_is_not_deleted_as_a_surface(seeded_settings):
+    """The fridge and the cabinet are containers (places) and devices. DELETE
+    /surfaces/cabinet deleted the device with its capabilities and door; it is 409 pointing
+    at /devices, and the device is still there."""
+    async for client in _client(create_app(seeded_settings)):
+        listed = {s["id"] for s in (await client.get("/surfaces")).json()}
+        assert {"fridge", "cabinet"} <= listed  # both are places things are put in
+        before = (await client.get("/devices/cabinet")).json()
+        r = await client.delete("/surfaces/cabinet", headers=AUTH)
+        assert r.status_code == 409, r.text
+        assert r.json()["errors"] == [{"loc": ["path", "id"],
+                                       "msg": "a device: delete it at /devices/cabinet"}]
+        assert (await client.get("/devices/cabinet")).json() == before
+        # a plain surface nobody uses can go
+        r = await client.post("/surfaces", headers=AUTH, json={"id": "spare_shelf",
+                                                                "label": "spare shelf"})
+        assert r.status_code == 201, r.text
+        assert (await client.delete("/surfaces/spare_shelf", headers=AUTH)).status_code == 204

@@ -139,6 +139,13 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
             with kb.transaction():
                 if not _exists_now(kb, kind, id):
                     raise _not_found(kind, id)
+                if kind == "surface" and crud.exists(kb, "device", id):
+                    # The fridge and the cabinet are places things are put in, and devices:
+                    # deleting the place deleted the device with its capabilities.
+                    raise ApiError(409, f"The surface {id!r} is a device too; delete it as a "
+                                   f"device (DELETE /devices/{id}).", kind="conflict",
+                                   errors=[{"loc": ["path", "id"],
+                                            "msg": f"a device: delete it at /devices/{id}"}])
                 if users := crud.users(kb, kind, id):
                     raise ApiError(409, f"The {kind} {id!r} is in use (by {', '.join(users)}); "
                                    "delete or change those first.", kind="conflict",
