@@ -65,6 +65,14 @@ def header_problems(g: rdflib.Graph) -> list[str]:
     return out
 
 
+def test_the_ontology_file_has_no_blank_nodes():
+    """Upgrades merge the file's triples as they are (ontology.upgrade): a blank node would
+    never compare equal between two parses, nor between the file and a store."""
+    for path in (ONTOLOGY_FILE, *sorted((ONTOLOGY_FILE.parent / "versions").glob("*.ttl"))):
+        g = rdflib.Graph().parse(path)
+        assert not [t for t in g if any(isinstance(x, rdflib.BNode) for x in t)], path
+
+
 def test_the_ontology_file_documents_every_term_and_has_a_version():
     g = rdflib.Graph().parse(ONTOLOGY_FILE)
     assert len(cassia_terms(g)) > 100  # the whole ontology, not an empty parse
@@ -235,6 +243,7 @@ def test_a_store_loaded_from_an_older_ontology_file_gets_its_documentation(tmp_p
     kb.add_triples([(CASSIA.PickAndPlace, RDFS.label, Literal("grab"))], graph=ONTOLOGY_GRAPH)
     with kb.transaction():
         kb._db.execute(f"DELETE FROM {setup.TABLE} WHERE step = ?", (upgrade.step_name(version),))
+        kb._db.execute(f"DELETE FROM {upgrade.BASE_TABLE}")  # older stores have none
     axioms = {t for t in kb_graph(kb) if t[1] not in (RDFS.label, RDFS.comment, OWL.versionIRI)}
     kb.close()
 
@@ -261,3 +270,49 @@ def test_a_store_loaded_from_an_older_ontology_file_gets_its_documentation(tmp_p
 def kb_graph(kb) -> rdflib.Graph:
     return kb.query("CONSTRUCT { ?s ?p ?o } WHERE { GRAPH <%s> { ?s ?p ?o } }" % ONTOLOGY_GRAPH,
                     await_inference=False).graph
+
+
+def test_a_store_made_with_ontology_1_0_gets_the_new_axioms_and_keeps_its_users_changes(
+        tmp_path):
+    """A data directory made with ontology 1.0 got only new labels and comments: never the
+    fridge as a container, the disjointness, the transitive partOf. Now it gets the file's
+    changes since 1.0 (the shipped 1.0 file is the base), and what its user changed stays."""
+    from ontology import setup, upgrade
+
+    ex = rdflib.Namespace("http://example.org/mine#")
+    path = tmp_path / "kb.sqlite3"
+    kb = KnowledgeBase.open(path, seed=False)
+    old = rdflib.Graph().parse(upgrade.VERSIONS_DIR / "cassia-1.0.ttl")
+    assert str(old.value(ONT, OWL.versionInfo)) == "1.0"
+    mine = [(CASSIA.PickAndPlace, RDFS.label, Literal("grab")),
+            (CASSIA.Fridge, RDFS.comment, Literal("my fridge")),
+            (CASSIA.Box, RDFS.subClassOf, ex.Crate)]
+    dropped = [(CASSIA.Cupboard, RDFS.subClassOf, CASSIA.Container)]  # in 1.0 and now
+    kb.add_triples(list(old), graph=ONTOLOGY_GRAPH, remove=[(None, None, None)])
+    kb.add_triples(mine, graph=ONTOLOGY_GRAPH, remove=dropped + [
+        (CASSIA.PickAndPlace, RDFS.label, None), (CASSIA.Fridge, RDFS.comment, None)])
+    version = upgrade.file_version(ONTOLOGY_FILE)[1]
+    with kb.transaction():  # as 1.0 left a store: no base, no step for this version
+        kb._db.execute(f"DELETE FROM {setup.TABLE} WHERE step = ?", (upgrade.step_name(version),))
+        kb._db.execute(f"DELETE FROM {upgrade.BASE_TABLE}")
+    kb.close()
+
+    kb = KnowledgeBase.open(path, seed=False)
+    try:
+        g = set(kb_graph(kb))
+        current = set(upgrade.file_version(ONTOLOGY_FILE)[0])
+        theirs = {(CASSIA.PickAndPlace, RDFS.label, o) for o in [Literal("pick and place",
+                                                                         lang="en")]}
+        theirs |= {t for t in current if t[:2] == (CASSIA.Fridge, RDFS.comment)}
+        assert theirs <= current  # the file's versions of what the user changed
+        assert g == (current - set(dropped) - theirs) | set(mine)
+        assert (CASSIA.Fridge, RDFS.subClassOf, CASSIA.Container) in g
+        assert (CASSIA.partOf, RDF.type, OWL.TransitiveProperty) in g
+        assert {o for s, p, o in g if (s, p) == (ONT, OWL.versionIRI)} == {URIRef(version)}
+    finally:
+        kb.close()
+    kb = KnowledgeBase.open(path, seed=False)  # once per version: nothing more happens
+    try:
+        assert set(kb_graph(kb)) == g
+    finally:
+        kb.close()
