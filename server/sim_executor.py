@@ -5,21 +5,24 @@ The simulator is a blocking generator of progress events; it runs in a thread of
 and hands events over a queue. Events are relayed no faster than ``execution_time_scale``
 simulated seconds per wall second (slower if the physics takes longer). A task's outcome is
 the simulator's (``ok``: the object rests on the target surface); its object's location is
-the surface the simulator found it on. Cancelling stops the simulation at its next event.
+the surface the simulator found it on, under the recipe's name for the place the task put
+it at when that place is on it (``fridge_shelf``, a spot a user added on the table).
+Cancelling stops the simulation at its next event.
 
 Running tasks are handed over by spatial suitability (the paper's allocate-then-decompose:
 :mod:`simulator.suitability.kitchen_policy`), so an execution's events include ``handover``;
 never to a robot that another running execution still needs.
 :func:`auto` (the default executor) simulates what the kitchen can simulate — its robots, and
-tasks that say which object they move — and replays anything else (a recipe a user wrote for
-objects the kitchen does not have).
+tasks that say which object they move to a place over one of its surfaces — and replays
+anything else (a recipe a user wrote for objects the kitchen does not have).
 
 The kitchen starts as the knowledge base says it is (:func:`start_state`): its objects stand
 where their last recorded locations are (:mod:`simulator.placement`), not in the grocery box
 the kitchen is built with, so a second execution does not "unpack" groceries an earlier one
-put away, and carries pass the items really on the shelves. :func:`auto` replays when the
-kitchen cannot place an object the problem moves there (a surface it does not have); one it
-does not move is set aside instead.
+put away, and carries pass the items really on the shelves; a place the kitchen does not
+have stands for the first one it is part of that it has (a user's spot on the table: the
+table). :func:`auto` replays when the kitchen cannot place an object the problem moves there
+(a surface it does not have); one it does not move is set aside instead.
 """
 from __future__ import annotations
 
@@ -34,7 +37,8 @@ import anyio
 import anyio.to_thread
 
 import planner
-from server.executions import task_object
+from server.execution_record import problem_task, task_object
+from server.replay_executor import replay
 
 log = logging.getLogger("server.sim_executor")
 _END = object()
@@ -50,16 +54,58 @@ async def pybullet(runner: Any, ex: Any) -> None:
 def start_state(kb: Any) -> dict[str, str]:
     """Where the kitchen's objects are now, by the knowledge base: object -> surface (``on``
     or ``inside`` it alike: the kitchen stands an item on the surface of what holds it).
-    Objects without a recorded location, objects the kitchen does not have, or no knowledge
-    base, are left out (they start where the kitchen builds them, or nowhere). Blocking
-    (SPARQL): call it in a worker thread."""
+    A place the kitchen does not have counts as the first place it is part of that the
+    kitchen has (a spot a user added on the table is the table). Objects without a recorded
+    location, objects the kitchen does not have, or no knowledge base, are left out (they
+    start where the kitchen builds them, or nowhere). Blocking (SPARQL): call it in a worker
+    thread."""
     if kb is None:
         return {}
+    from ontology import crud
     from ontology import state as kb_state
+    from simulator.placement import LOCATION_SURFACE
     from simulator.world import OBJECTS
 
     where = kb_state.state(kb)["objects"]
-    return {obj: where[obj]["surface"] for obj in sorted(set(where) & set(OBJECTS))}
+    known = {*LOCATION_SURFACE, *LOCATION_SURFACE.values()}
+    mine = {obj: where[obj]["surface"] for obj in sorted(set(where) & set(OBJECTS))}
+    if set(mine.values()) <= known:
+        return mine
+    part_of = {p["id"]: p.get("part_of") for p in crud.list_(kb, "surface")}
+    return {obj: _kitchen_place(place, part_of, known) for obj, place in mine.items()}
+
+
+def surface_names(kb: Any, problem: dict) -> dict[str, str]:
+    """The surfaces the problem's tasks name (``surface``) -> the kitchen's surface each is
+    (itself, the surface of one of its named places, or up its ``part_of`` chain): a task
+    that ends on that surface leaves its object where the recipe says, under the recipe's
+    name for it (the fridge's shelf, a spot a user added on the table). Blocking (SPARQL):
+    call it in a worker thread."""
+    from ontology import crud
+    from simulator.placement import LOCATION_SURFACE
+
+    named = {t["surface"] for t in problem.get("tasks", []) if t.get("surface")}
+    known = {*LOCATION_SURFACE, *LOCATION_SURFACE.values()}
+    part_of = ({p["id"]: p.get("part_of") for p in crud.list_(kb, "surface")}
+               if kb is not None and not named <= known else {})
+    out = {}
+    for name in named:
+        place = _kitchen_place(name, part_of, known)
+        if place in known:
+            out[name] = LOCATION_SURFACE.get(place, place)
+    return out
+
+
+def _kitchen_place(place: str, part_of: Mapping[str, str | None], known: set[str]) -> str:
+    """``place``, or the first place up its ``part_of`` chain the kitchen has (``place`` when
+    none is: the kitchen then cannot put the object there, and says so)."""
+    seen, at = set(), place
+    while at is not None and at not in seen:
+        if at in known:
+            return at
+        seen.add(at)
+        at = part_of.get(at)
+    return place
 
 
 async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
@@ -95,6 +141,7 @@ async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
         finally:
             events.put(_END)
 
+    names = await anyio.to_thread.run_sync(surface_names, runner.kb, ex.problem)
     doors = await anyio.to_thread.run_sync(runner.doors.session, ex.problem)
     refused: dict[str, str] = {}  # task -> why its device would not act
     threading.Thread(target=simulate, name=f"sim-{ex.id}", daemon=True).start()
@@ -111,7 +158,7 @@ async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
             if isinstance(event, BaseException):
                 raise event
             await anyio.sleep_until(origin + float(event.get("time", 0.0)) / runner.time_scale)
-            await _relay(runner, ex, event, doors, refused)
+            await _relay(runner, ex, event, doors, refused, names)
     finally:
         stop.set()
         with anyio.CancelScope(shield=True):
@@ -142,34 +189,53 @@ def not_borrowing_elsewhere(policy: Any, runner: Any, execution: str) -> Any:
 
 def simulable(problem: dict, scenario: str, start: Mapping[str, str] | None = None) -> bool:
     """Whether the simulated kitchen can run ``problem``: its robots are the kitchen's,
-    every task names an object of the kitchen and an action, and the kitchen can put the
-    objects its tasks move where ``start`` (:func:`start_state`; None: in the box) says they
-    are. Blocking when some object is out of the box (a kitchen is built to try, ~0.1 s):
-    call it in a worker thread then."""
+    every task names an object of the kitchen and an action, puts it at a place the kitchen
+    has (one of its own, or one the problem gives a position for over one of its surfaces),
+    and the kitchen can put the objects its tasks move where ``start`` (:func:`start_state`;
+    None: in the box) says they are. Blocking when some object is out of the box or some
+    place is not the kitchen's own (a kitchen is built to try, ~0.1 s): call it in a worker
+    thread then."""
     from simulator.layout import scenario_agents
     from simulator.world import OBJECTS
 
     robots = set(scenario_agents(scenario))
     return (all(r["id"] in robots for r in problem["robots"])
             and all(t.get("object") in OBJECTS and t.get("action") for t in problem["tasks"])
-            and placeable(scenario, start or {}, {t["object"] for t in problem["tasks"]}))
+            and placeable(scenario, start or {}, {t["object"] for t in problem["tasks"]},
+                          _places_not_the_kitchens(problem)))
 
 
-def placeable(scenario: str, start: Mapping[str, str], moved: set[str]) -> bool:
+def _places_not_the_kitchens(problem: dict) -> dict[str, Any]:
+    """Where the problem's tasks put their objects, for places the kitchen has no slots
+    for: place -> its position in the problem (None when it gives none)."""
+    from simulator.manipulation import destination
+    from simulator.motion import SURFACE_OF_LOCATION
+
+    places = {destination(t) for t in problem["tasks"]}
+    return {p: problem.get("locations", {}).get(p) for p in sorted(places)
+            if p not in SURFACE_OF_LOCATION}
+
+
+def placeable(scenario: str, start: Mapping[str, str], moved: set[str],
+              places: Mapping[str, Any] | None = None) -> bool:
     """Whether ``scenario``'s kitchen can put the ``moved`` objects where ``start`` says
-    (the others are set aside where it cannot): tried in a kitchen of its own, so unknown
-    surfaces, crowded ones (no free spot) and items that would not stand count alike.
-    Builds none when every object is in the box."""
+    (the others are set aside where it cannot), and has a surface under each of ``places``
+    (place -> position: :func:`simulator.motion.surface_at`): tried in a kitchen of its own,
+    so unknown surfaces, crowded ones (no free spot) and items that would not stand count
+    alike. Builds none when every object is in the box and there are no such places."""
+    from simulator.motion import MotionError, surface_at
     from simulator.placement import IN_BOX, PlacementError, place
     from simulator.world import Kitchen
 
-    if all(surface == IN_BOX for surface in start.values()):
+    if all(surface == IN_BOX for surface in start.values()) and not places:
         return True
     kitchen = Kitchen(scenario)
     try:
+        for name, position in (places or {}).items():
+            surface_at(kitchen, name, position)
         place(kitchen, start, optional=set(start) - moved)
-    except PlacementError as exc:
-        log.info("the %s kitchen cannot start there: %s", scenario, exc)
+    except (PlacementError, MotionError) as exc:
+        log.info("the %s kitchen cannot run it: %s", scenario, exc)
         return False
     finally:
         kitchen.close()
@@ -179,8 +245,6 @@ def placeable(scenario: str, start: Mapping[str, str], moved: set[str]) -> bool:
 async def auto(runner: Any, ex: Any) -> None:
     """:func:`pybullet` when the kitchen can simulate the problem from where the knowledge
     base says its objects are, else the replay."""
-    from server.executions import replay
-
     start = await anyio.to_thread.run_sync(start_state, runner.kb)
     if await anyio.to_thread.run_sync(simulable, ex.problem, runner.scenario, start):
         await _simulate(runner, ex, start)
@@ -188,9 +252,12 @@ async def auto(runner: Any, ex: Any) -> None:
         await replay(runner, ex)
 
 
-async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[str, str]) -> None:
+async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[str, str],
+                 names: Mapping[str, str]) -> None:
     """Relay one simulator event; a real device the task needs (the fridge's door) is driven
-    through its adapter as the task starts, and a refusal fails the task."""
+    through its adapter as the task starts, and a refusal fails the task. A task done names
+    its object's place as its recipe does when the task put it at that place and the kitchen
+    found it on the surface that place is (``names``: :func:`surface_names`)."""
     kind, task = event["event"], event.get("task")
     if kind == "task_started":
         # The simulation runs ahead on its own: a task it does that the service refuses
@@ -209,11 +276,15 @@ async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[st
                 refused[task] = gone
         ok = event.get("ok") and task not in refused
         error = refused.get(task) or event.get("error", "")
+        surface = event.get("surface")
+        aimed = problem_task(ex, task).get("surface")
+        if ok and aimed == _put_at(problem_task(ex, task)) and names.get(aimed) == surface:
+            surface = aimed  # "fridge_shelf" where the kitchen says "fridge"
         await runner.finish(ex, task, "succeeded" if ok else "failed",
-                            task_object(ex, task) if ok else None, event.get("surface"),
+                            task_object(ex, task) if ok else None, surface,
                             {"robot": event.get("agent"), "sim_time": event["time"],
                              # where the kitchen found it, unless the service refused it
-                             "surface": None if task in refused else event.get("surface"),
+                             "surface": None if task in refused else surface,
                              "error": error},
                             agents=None if task in refused else event.get("agents"))
         await doors.end(task)
@@ -223,6 +294,14 @@ async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[st
         if kind == "object_moved":
             _note_put_down(ex, event, refused)
         ex.emit(kind, **{k: v for k, v in event.items() if k != "event"})
+
+
+def _put_at(task: dict) -> str | None:
+    """The place the simulated task puts its object at (:func:`simulator.manipulation.
+    destination`): only there is the recipe's name for it the right one."""
+    from simulator.manipulation import destination
+
+    return destination(task) if task.get("action") else None
 
 
 def _note_put_down(ex: Any, event: dict, refused: Mapping[str, str]) -> None:

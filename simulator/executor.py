@@ -4,7 +4,8 @@ Every task runs for real: approach, grasp (a fixed constraint), carry along a tr
 place, retreat; CAPDI drives along its path; the fridge door opens by its motor before a
 fridge task and closes after the last one. All active tasks advance each physics step, so
 robots move at the same time. A task starts at
-``max(scheduled start, predecessors' measured finish, its agents free)``. Per task we
+``max(scheduled start, predecessors' measured finish, its agents free)``; one whose
+predecessor failed fails as it starts, without being done. Per task we
 record the simulated start, finish and outcome (the object rests on the target surface,
 from contact points, and stands upright: within UPRIGHT_TOLERANCE, a carton on its side is not
 put away); the measured makespan is the last finish.
@@ -155,11 +156,16 @@ def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | No
         for r in robots:
             if r not in kitchen.mounts:
                 raise ExecutionError(f"problem.robots: {r!r} is not in the kitchen scenario")
+        for i, t in enumerate(problem.tasks):
+            if _meta(t)["object"] not in kitchen.objects:
+                raise ExecutionError(f"problem.tasks[{i}].object: {t.metadata['object']!r} is "
+                                     f"not an item of the kitchen (known: "
+                                     f"{', '.join(kitchen.objects)})")
         kitchen.reset()
         _place(kitchen, start, {t.metadata.get("object") for t in problem.tasks})
         # _loop takes the items' rest poses as it begins: after placing, which therefore
         # is no disturbance
-        yield from _loop(kitchen, plan, tasks, robots, policy)
+        yield from _loop(kitchen, plan, tasks, robots, policy, problem.locations)
     finally:
         if own:
             kitchen.close()
@@ -178,15 +184,14 @@ def _place(kitchen: Kitchen, start: Mapping[str, str] | None, moved: set) -> Non
 
 
 def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
-          policy: HandoverPolicy) -> Iterator[dict]:
+          policy: HandoverPolicy, locations: Mapping[str, Any]) -> Iterator[dict]:
     plan = sorted(plan, key=lambda a: (a["start"], a["task"]))
     records = {}
     for a in plan:
         t = tasks[a["task"]]
         records[t.id] = TaskRecord(t.id, t.metadata.get("object", ""), [a["robot"]],
                                    float(a["start"]), float(a["finish"]),
-                                   target_surface=motion.SURFACE_OF_LOCATION[
-                                       destination(_meta(t))])
+                                   target_surface=_target_surface(kitchen, t, locations))
     pending = [a for a in plan]
     active: dict[str, tuple[Iterator[None], list[str], list]] = {}
     owner: dict[str, str] = {}  # agent -> the running task that uses it
@@ -202,9 +207,13 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
 
     def free_agents(task_id: str, current: str) -> list[str]:
         rec = records[task_id]
+        # nor one the problem says cannot hold the task's object (payload, gripper opening:
+        # the planner left it out of the task; the kitchen's models do not know these limits)
+        meta = tasks[task_id].metadata.get("meta")
+        unfit = (meta.get("cannot_hold") or {}) if isinstance(meta, dict) else {}
         out = []
         for rid in robots:
-            if rid == current or "PickAndPlace" not in robots[rid].capabilities:
+            if rid == current or "PickAndPlace" not in robots[rid].capabilities or rid in unfit:
                 continue
             overlap = any(b["robot"] == rid and b["start"] < rec.planned_finish
                           and b["finish"] > rec.planned_start for b in plan)
@@ -218,11 +227,12 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         rec = records[task_id]
         obj = rec.object
         dest = destination(t)
-        fridge = dest == "fridge_shelf" or kitchen.surface_of(obj) == "fridge"
+        # a place the kitchen does not have fails the task here, naming it (MotionError)
+        place = motion.slot_xyz(kitchen, obj, dest, locations.get(dest))
+        fridge = rec.target_surface == "fridge" or kitchen.surface_of(obj) == "fridge"
         if fridge:
             fridge_users += 1
             yield from motion.door(kitchen, True)
-        place = motion.slot_xyz(kitchen, obj, dest)
         wps = planned_waypoints(kitchen, obj, place)
         segments = policy(t, wps, agent, free_agents(task_id, agent), kitchen)
         _check_segments(segments, len(wps), task_id)
@@ -278,7 +288,10 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             owner[a["robot"]] = t.id
             rec = records[t.id]
             rec.start = now
-            active[t.id] = (program(t.id, a["robot"]), [a["robot"]], [])
+            # a task whose task before it failed is not done (the item is not where it needs)
+            failed = sorted(pid for pid in t.predecessors if not records[pid].ok)
+            active[t.id] = (_not_done(rec, failed[0]) if failed else program(t.id, a["robot"]),
+                            [a["robot"]], [])
             yield {"event": "task_started", "time": round(now, 4), "task": t.id,
                    "agent": a["robot"], "object": rec.object}
         if not active:
@@ -381,6 +394,22 @@ def _disturbed(kitchen: Kitchen, rest: dict, knocked: dict) -> list[tuple[str, n
             out.append((obj, pos))
             knocked[obj] = pos
     return out
+
+
+def _not_done(rec: TaskRecord, before: str) -> Iterator[None]:
+    """The program of a task that must not run: it ends at once, failed, saying why."""
+    rec.error = f"task {before} before it was not done"
+    yield from ()
+
+
+def _target_surface(kitchen: Kitchen, task: Any, locations: Mapping[str, Any]) -> str:
+    """The surface the task puts its object on ("" when the kitchen has none there: the
+    task fails as it starts, saying why)."""
+    dest = destination(_meta(task))
+    try:
+        return motion.surface_at(kitchen, dest, locations.get(dest))
+    except MotionError:
+        return ""
 
 
 def _meta(task) -> dict:

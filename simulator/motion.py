@@ -13,7 +13,7 @@ Grasp placement data (where each item goes on each surface) lives here too.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -48,19 +48,47 @@ SHELVES = {"left_cupboard_lower", "left_cupboard_middle", "right_cupboard_middle
 LIFT = 0.12          # m above a top-down pick/place (clears the box's walls)
 SHELF_DEPTH = 0.20   # m in front of a shelf slot where the hand enters/leaves
 WAYPOINT_STEP = 0.02
+# m a surface's top may lie above a place's recorded position and still be under it (a place
+# recorded at the surface's own height, within rounding)
+ON_TOP = 0.01
 
 
 class MotionError(RuntimeError):
     """A motion cannot be planned (no IK solution along it)."""
 
 
-def slot_xyz(kitchen: Kitchen, obj: str, location: str) -> np.ndarray:
-    """Centre of ``obj`` placed at ``location`` (resting on the surface there)."""
-    try:
-        x, y = SLOTS[location][obj]
-    except KeyError:
-        raise MotionError(f"no slot for {obj!r} at location {location!r}") from None
-    surf = kitchen.surfaces[SURFACE_OF_LOCATION[location]]
+def surface_at(kitchen: Kitchen, location: str, position: Sequence[float] | None = None) -> str:
+    """The kitchen's surface at the named ``location``: the one its slots are on; for a place
+    the kitchen has no slots for (one a user added), the highest surface under ``position``
+    (the place's x, y, z, as the problem gives it): x, y inside its rectangle and its top at
+    most ON_TOP above z. MotionError naming the location when there is none."""
+    if location in SURFACE_OF_LOCATION:
+        return SURFACE_OF_LOCATION[location]
+    if position is None:
+        raise MotionError(f"location {location!r}: the kitchen has no such place and the "
+                          "problem gives no position for it")
+    x, y, z = (float(c) for c in position)
+    under = [s for s in kitchen.surfaces.values()
+             if s.rect[0] <= x <= s.rect[1] and s.rect[2] <= y <= s.rect[3] and s.z <= z + ON_TOP]
+    if not under:
+        raise MotionError(f"location {location!r}: no surface of the kitchen under its "
+                          f"position {[round(c, 3) for c in (x, y, z)]}")
+    return max(under, key=lambda s: s.z).name
+
+
+def slot_xyz(kitchen: Kitchen, obj: str, location: str,
+             position: Sequence[float] | None = None) -> np.ndarray:
+    """Centre of ``obj`` placed at ``location`` (resting on the surface there): its slot
+    there; at a place the kitchen has no slots for, ``position``'s x, y on the surface under
+    it (:func:`surface_at`)."""
+    surf = kitchen.surfaces[surface_at(kitchen, location, position)]
+    if location not in SLOTS:  # a place of the problem's: surface_at had its position
+        x, y = float(position[0]), float(position[1])
+    else:
+        try:
+            x, y = SLOTS[location][obj]
+        except KeyError:
+            raise MotionError(f"no slot for {obj!r} at location {location!r}") from None
     # let go 1.5 cm above a shelf (its front edge must not catch the item), 2 mm above the table
     lift = 0.015 if surf.name in SHELVES else 0.002
     return np.array([x, y, surf.z + OBJECTS[obj].height / 2 + lift])

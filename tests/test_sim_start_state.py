@@ -269,7 +269,7 @@ def test_auto_simulates_from_the_known_state_or_replays(kb, monkeypatch, where, 
         called.append(("replay", None))
 
     monkeypatch.setattr(sim_executor, "_simulate", simulate)
-    monkeypatch.setattr(executions, "replay", replay)
+    monkeypatch.setattr(sim_executor, "replay", replay)
     state.record_event(kb, "sugar", "location", where, relation="on")
     runner = executions.ExecutionRunner(kb, 1000.0, scenario="kitchen-sim1")
     anyio.run(sim_executor.auto, runner, _execution(_problem()))
