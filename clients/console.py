@@ -156,6 +156,14 @@ def follow_execution(client: CassiaClient, execution_id: str, total: int | None 
     return client.execution(execution_id).status, events
 
 
+def why_ended(events: list[dict[str, Any]]) -> str:
+    """``": <why>"`` when the last event ended the execution with a reason the service gave
+    (the kitchen cannot run it, its recipe was deleted meanwhile), else ``""``."""
+    last = events[-1] if events else {}
+    return f": {last['detail']}" if last.get("type") == "execution_finished" \
+        and last.get("detail") else ""
+
+
 def schedule_table(assignments: list[dict[str, Any]]) -> str:
     """A schedule as the paper's Table 4: tasks by start time, start, finish, agent (a task
     split by a handover lists its agents as ``A+B``); the makespan on the last line."""

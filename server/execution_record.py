@@ -15,6 +15,11 @@ from server.records import RecordStore
 TERMINAL = ("succeeded", "failed", "cancelled", "interrupted")
 
 
+class ExecutionRefused(Exception):
+    """An executor cannot run the execution (the simulated kitchen has no such object, say);
+    the message says why, to the user: it ends the execution as its ``detail``."""
+
+
 @dataclass
 class Execution:
     """One execution's live record; ``events`` is its whole stream so far."""

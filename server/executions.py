@@ -40,8 +40,8 @@ from ontology import KnowledgeError
 from ontology import state as kb_state
 from ontology import terms
 from server.execution_devices import DoorKeeper
-from server.execution_record import (TERMINAL, Execution, action_name, problem_task,
-                                     task_id, task_object)
+from server.execution_record import (TERMINAL, Execution, ExecutionRefused, action_name,
+                                     problem_task, task_id, task_object)
 from server.records import RecordStore
 from server.replay_executor import replay
 
@@ -194,12 +194,12 @@ class ExecutionRunner:
                     await self._abort(ex)
                 raise
             except Exception as exc:  # the execution failed; the service goes on
-                detail = {}
-                if isinstance(exc, KnowledgeError):  # its recipe or robot deleted meanwhile
+                # its recipe or robot deleted meanwhile, or the kitchen cannot run it: said
+                if isinstance(exc, (KnowledgeError, ExecutionRefused)):
                     log.warning("execution %s failed: %s", ex.id, exc)
-                    detail = {"detail": str(exc)}
                 else:
                     log.exception("execution %s failed", ex.id)
+                detail = {"detail": str(exc) or type(exc).__name__}
                 # its tasks end too (they used to stay running in a failed execution)
                 with anyio.CancelScope(shield=True):
                     await self._end_tasks(ex)

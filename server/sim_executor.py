@@ -37,7 +37,7 @@ import anyio
 import anyio.to_thread
 
 import planner
-from server.execution_record import problem_task, task_object
+from server.execution_record import ExecutionRefused, problem_task, task_object
 from server.replay_executor import replay
 
 log = logging.getLogger("server.sim_executor")
@@ -156,6 +156,9 @@ async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
             if event is _END:
                 return
             if isinstance(event, BaseException):
+                from simulator.executor import ExecutionError
+                if isinstance(event, ExecutionError):  # the problem does not fit the kitchen
+                    raise ExecutionRefused(str(event)) from event
                 raise event
             await anyio.sleep_until(origin + float(event.get("time", 0.0)) / runner.time_scale)
             await _relay(runner, ex, event, doors, refused, names)

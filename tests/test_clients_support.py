@@ -37,3 +37,15 @@ def service(tmp_path_factory):
         yield svc
     finally:
         svc.stop()
+
+
+def test_why_an_execution_ended_is_said_when_the_service_gave_a_reason():
+    from clients.console import why_ended
+
+    refused = {"type": "execution_finished", "status": "failed", "reason": "ExecutionRefused",
+               "detail": "problem.tasks[0].object: 'cup' is not an item of the kitchen"}
+    assert why_ended([{"type": "task_started"}, refused]) == \
+        ": problem.tasks[0].object: 'cup' is not an item of the kitchen"
+    assert why_ended([{"type": "execution_finished", "status": "failed",
+                       "failed_tasks": ["3"]}]) == ""
+    assert why_ended([]) == ""

@@ -159,3 +159,41 @@ async def test_a_recipe_to_a_place_added_through_rest_runs_in_physics(seeded_set
         r = await client.post("/services/spot_service/requests", headers=AUTH,
                               json={"method": "auction"})
         assert r.status_code == 409 and r.json()["type"].endswith("nothing-to-do"), r.text
+
+
+@pytest.mark.anyio
+async def test_an_execution_the_kitchen_cannot_run_says_why(seeded_settings):
+    """A forced pybullet execution of an object the simulated kitchen does not have ends
+    failed with the reason (it said only "ExecutionError", the reason in the log's
+    traceback)."""
+    from server.app import create_app
+
+    settings = seeded_settings.model_copy(update={"executor": "pybullet",
+                                                  "execution_time_scale": 1000})
+    async for client in _client(create_app(settings)):
+        r = await client.post("/objects", headers=AUTH, json={
+            "id": "cup", "label": "cup", "mass": 0.2, "width": 0.08, "depth": 0.08,
+            "height": 0.1})
+        assert r.status_code == 201, r.text
+        r = await client.post("/state/events", headers=AUTH, json={
+            "entity": "cup", "kind": "location", "value": "table"})
+        assert r.status_code == 201, r.text
+        r = await client.post("/sparql", headers=AUTH, data={"update": (
+            "INSERT DATA { GRAPH <http://cassia.dev/graph/instances> { "
+            "<http://cassia.dev/data#cup_service> a <http://cassia.dev/ont#Service> } }")})
+        assert r.status_code == 204, r.text
+        r = await client.post("/recipes", headers=AUTH, json={
+            "id": "store_cup", "realizes": "cup_service", "tasks": [
+                {"id": "a", "capability": "PickAndPlace", "action": "store", "object": "cup",
+                 "surface": "left_cupboard_lower", "location": "left_cupboard_lower",
+                 "duration": 30}]})
+        assert r.status_code == 201, r.text
+        r = await client.post("/services/cup_service/requests", headers=AUTH, json={})
+        assert r.status_code == 201, r.text
+        execution = r.json()["execution"]
+        with anyio.fail_after(120):
+            text = (await client.get(f"/executions/{execution}/events")).text
+        last = json.loads([line for line in text.splitlines() if line.startswith("data:")][-1][5:])
+        assert last["type"] == "execution_finished" and last["status"] == "failed", last
+        assert last["reason"] == "ExecutionRefused", last
+        assert "'cup' is not an item of the kitchen" in last["detail"], last

@@ -24,8 +24,8 @@ from typing import Any
 
 from clients.cli.paths import directory_problem
 from clients.client import CassiaClient, CassiaError
-from clients.console import (BAD_INPUT, FAILED, OK, follow_execution, port_number, positive_float, report,
-                             schedule_table, table)
+from clients.console import (BAD_INPUT, FAILED, OK, follow_execution, port_number,
+                             positive_float, report, schedule_table, table, why_ended)
 
 SERVICE = "unpack_groceries_service"
 STARTUP_S = 300  # the first start seeds the kitchen and runs the OWL reasoner
@@ -175,8 +175,8 @@ def _demo(client: CassiaClient, args: argparse.Namespace) -> int:
     for task, why in request.skipped.items():
         print(f"  skipped: task {task} ({why})")
     status, events = follow_execution(client, request.execution, len(assignments))
-    print(f"\nExecution {request.execution}: {status}\n\nPlanned schedule (paper Table 4 "
-          "layout):")
+    print(f"\nExecution {request.execution}: {status}{why_ended(events)}\n\n"
+          "Planned schedule (paper Table 4 layout):")
     print(schedule_table(assignments))
     measured = measured_segments(events)
     if measured:

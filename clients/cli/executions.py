@@ -9,7 +9,7 @@ import sys
 
 from clients.client import CassiaClient, dumps
 from clients.console import (FAILED, OK, add_connection_args, add_id_actions, emit,
-                             follow_execution, run_client, table)
+                             follow_execution, run_client, table, why_ended)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -77,7 +77,7 @@ def _ended(client: CassiaClient, args: argparse.Namespace, execution_id: str, st
         print(dumps({"execution": execution, "events": events}))
     else:
         print(f"execution {execution_id}: {status} ({_done(execution)}/{len(execution.tasks)} "
-              f"tasks ended)")
+              f"tasks ended){why_ended(events)}")
     if status != wanted:
         print(f"cassia executions {args.action}: the execution ended {status}", file=sys.stderr)
         return FAILED

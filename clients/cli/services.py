@@ -9,7 +9,7 @@ import sys
 
 from clients.client import CassiaClient, dumps
 from clients.console import (FAILED, INTERRUPTED, OK, add_connection_args, emit, follow_execution,
-                             identifier, run_client, schedule_table, table)
+                             identifier, run_client, schedule_table, table, why_ended)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -88,6 +88,7 @@ def _request(client: CassiaClient, args: argparse.Namespace) -> int:
             print(f"  skipped: task {task} ({why})")
         print(schedule_table(request.schedule.get("assignments", [])))
     if status != "succeeded":
-        print(f"cassia services request: the execution ended {status}", file=sys.stderr)
+        print(f"cassia services request: the execution ended {status}{why_ended(events)}",
+              file=sys.stderr)
         return FAILED
     return OK

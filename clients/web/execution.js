@@ -76,7 +76,8 @@ export function follow(req) {
     source.close();
     if (following === source) following = null;
     if (stop.dataset.execution === req.execution) stop.hidden = true;
-    const text = `execution ${req.execution} ${ev.status}: ${done}/${total} tasks`;
+    const why = ev.detail ? ` (${ev.detail})` : ""; // the kitchen could not run it, say
+    const text = `execution ${req.execution} ${ev.status}: ${done}/${total} tasks${why}`;
     status("#request-status", text, ev.status !== "succeeded");
     try {
       // where the knowledge base now says the objects are, and how each task ended
