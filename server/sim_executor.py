@@ -39,6 +39,7 @@ import anyio.to_thread
 import planner
 from server.execution_record import ExecutionRefused, problem_task, task_object
 from server.replay_executor import replay
+from simulator.results import ExecutionError
 
 log = logging.getLogger("server.sim_executor")
 _END = object()
@@ -156,7 +157,6 @@ async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
             if event is _END:
                 return
             if isinstance(event, BaseException):
-                from simulator.executor import ExecutionError
                 if isinstance(event, ExecutionError):  # the problem does not fit the kitchen
                     raise ExecutionRefused(str(event)) from event
                 raise event

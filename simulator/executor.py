@@ -22,7 +22,6 @@ the surface there, agent B picks it up and continues. Default: one segment.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,72 +31,10 @@ from simulator import motion, placement
 from simulator.manipulation import (destination, handover_point, pick_and_place,
                                     planned_waypoints, unreachable_segment)
 from simulator.motion import MotionError
+from simulator.results import ExecutionError, ExecutionResult, TaskRecord, xyz
 from simulator.world import DT, Kitchen
 
 HandoverPolicy = Callable[[dict, np.ndarray, str, list, Kitchen], list]
-
-
-class ExecutionError(ValueError):
-    """The schedule does not fit the problem or the kitchen (names the offending field)."""
-
-
-@dataclass
-class TaskRecord:
-    task: str
-    object: str
-    agents: list[str]
-    planned_start: float
-    planned_finish: float
-    start: float | None = None
-    finish: float | None = None
-    target_surface: str = ""
-    final_surface: str | None = None
-    final_tilt: float | None = None  # degrees from upright where the item ended
-    ok: bool = False
-    error: str = ""
-    handover_points: list[list[float]] = field(default_factory=list)
-    handover_times: list[float] = field(default_factory=list)  # when each point is let go
-    notes: list[str] = field(default_factory=list)
-
-    def to_dict(self) -> dict:
-        return {"task": self.task, "object": self.object, "agents": list(self.agents),
-                "agent": "+".join(self.agents),
-                "planned_start": self.planned_start, "planned_finish": self.planned_finish,
-                "start": _r(self.start), "finish": _r(self.finish),
-                "target_surface": self.target_surface, "final_surface": self.final_surface,
-                "final_tilt": _r(self.final_tilt), "ok": self.ok, "error": self.error,
-                "handover_points": self.handover_points,
-                "handover_times": list(self.handover_times), "notes": list(self.notes)}
-
-
-def _r(x: float | None) -> float | None:
-    return None if x is None else round(x, 4)
-
-
-def _xyz(v: Any) -> list[float]:
-    return [round(float(c), 4) for c in v]
-
-
-@dataclass
-class ExecutionResult:
-    scenario: str
-    records: dict[str, TaskRecord]
-    makespan: float
-    steps: int
-    objects: dict[str, str | None]     # object -> surface it rests on at the end
-    # items knocked while nobody held them: time, object, from, position, tasks running
-    disturbances: list[dict] = field(default_factory=list)
-
-    @property
-    def ok(self) -> bool:
-        return all(r.ok for r in self.records.values())
-
-    def to_dict(self) -> dict:
-        order = sorted(self.records.values(), key=lambda r: (r.start or 0.0, r.task))
-        return {"scenario": self.scenario, "makespan": round(self.makespan, 4), "ok": self.ok,
-                "steps": self.steps, "objects": dict(self.objects),
-                "disturbances": [dict(d) for d in self.disturbances],
-                "tasks": [r.to_dict() for r in order]}
 
 
 def single_agent_policy(task: dict, waypoints: np.ndarray, current_agent: str,
@@ -261,7 +198,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             last = k == len(segments) - 1
             target = place if last else handover_point(kitchen, obj, wps[i1])
             if not last:
-                rec.handover_points.append(_xyz(target))
+                rec.handover_points.append(xyz(target))
             while owner.get(who, task_id) != task_id:  # a borrowed agent finishes its own task
                 yield
             owner[who] = task_id
@@ -331,7 +268,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
                 knocked.pop(obj, None)
             yield {"event": "object_moved" if kind == "release" else "object_grasped",
                    "time": round(now, 4), "agent": agent, "object": obj,
-                   "position": _xyz(kitchen.object_pose(obj)[0])}
+                   "position": xyz(kitchen.object_pose(obj)[0])}
         log.clear()
         if steps % CHECK_EVERY == 0:
             for obj in settling:
@@ -340,8 +277,8 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
             for obj, pos in _disturbed(kitchen, rest, knocked):
                 # which running task did it is not known (contacts are not tracked): all
                 # of them, but for the item's own (arm links pass through items)
-                ev = {"time": round(now, 4), "object": obj, "from": _xyz(rest[obj]),
-                      "position": _xyz(pos),
+                ev = {"time": round(now, 4), "object": obj, "from": xyz(rest[obj]),
+                      "position": xyz(pos),
                       "tasks": sorted(t for t in active if records[t].object != obj)}
                 disturbances.append(ev)
                 yield {"event": "object_disturbed", **ev}
