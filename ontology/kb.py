@@ -4,8 +4,11 @@ An owlready2 ``World`` over one SQLite file (or memory). Named graphs are owlrea
 (see :mod:`ontology.vocab`). Every write runs in one SQLite transaction under a process lock and
 an inter-process file lock: it lands whole or not at all and is committed before returning, so
 ``kill -9`` mid-write leaves the old state (SQLite's rollback journal) and a new process opening
-the file sees every committed write. Reads take the same process lock, so they never see a
-half-applied write of this process; other processes only ever see committed data.
+the file sees every committed write. Reads share the process lock with each other, not with a
+write (:mod:`ontology.rwlock`), so they never see a half-applied write of this process; each
+reads through a connection of its own (:mod:`ontology.readers`) and sees committed data only,
+which is all other processes ever see. An in-memory store has one connection: its reads take
+turns.
 
 Inference: the inferred graph is rebuilt from the asserted graphs by :meth:`reason`; the store
 counts asserted revisions (:mod:`ontology.revision`) so it knows whether that graph is
@@ -16,32 +19,29 @@ from __future__ import annotations
 
 import fcntl
 import os
-import sqlite3
-import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import owlready2
 import rdflib
 from rdflib.query import Result
 
-from . import revision, setup, upgrade
+from . import opening, revision
 from . import sparql as _sparql
 from .errors import KnowledgeError, QueryTimeout
+from .inference import REASONERS, Inference
+from .opening import BUSY_TIMEOUT_S, ONTOLOGY_FILE  # noqa: F401  (part of this module's API)
+from .readers import ReaderPool
 from .revision import Revisions
-from .store import QuadStore, drop_graph_headers, may_be_axiom
+from .rwlock import ReadWriteLock
+from .store import QuadStore, may_be_axiom
 from .vocab import GRAPHS, INFERRED_GRAPH, INSTANCES_GRAPH, ONTOLOGY_GRAPH
 
 if TYPE_CHECKING:
     from .autoreason import AutoReasoner
 
-ONTOLOGY_FILE = Path(__file__).with_name("cassia.ttl")
-REASONERS = ("auto", "hermit", "owlrl")
-# How long an SQLite statement waits for another process's lock before it fails.
-BUSY_TIMEOUT_S = 30.0
 
 
 # The store's SQLite file inside a data directory (the service and `cassia kb` share it).
@@ -65,7 +65,7 @@ def _terminological(store: QuadStore, ctx: rdflib.URIRef, triples: Sequence[tupl
     return False
 
 
-class KnowledgeBase:
+class KnowledgeBase(Inference):
     """The knowledge base. Use :meth:`open`; close with :meth:`close` (or ``with``)."""
 
     def __init__(self, world: owlready2.World, path: str | None, reasoner: str) -> None:
@@ -75,12 +75,13 @@ class KnowledgeBase:
         self.path = path
         self.default_reasoner = reasoner
         self.reasoner_used: str | None = None  # last run, also read back from the store
-        self._lock = threading.RLock()
+        # Reads share the lock, each on a connection of its own; an in-memory database
+        # cannot be opened twice, so there reads take turns on owlready2's connection.
+        self._lock = ReadWriteLock(shared_reads=path is not None)
+        self._readers = ReaderPool(path, BUSY_TIMEOUT_S, world) if path else None
         self._lock_file = open(path + ".lock", "a+") if path else None
         self._graph_cs: dict[str, int] = {}
         self._closed = False
-        self._depth = 0
-        self._writer: int | None = None  # the thread in the write transaction, if any
         self._revisions_changed = False  # in the current write transaction
         self._asserted_written = False  # in the current write transaction
         self._terms_written = False  # in the current write transaction: maybe class axioms
@@ -97,86 +98,30 @@ class KnowledgeBase:
         if reasoner not in REASONERS:
             raise KnowledgeError(f"unknown reasoner {reasoner!r}; use one of {REASONERS}",
                                  term=reasoner)
-        world = owlready2.World()
-        filename = os.fspath(path) if path is not None else None
-        if filename is not None:
-            Path(filename).parent.mkdir(parents=True, exist_ok=True)
-        # exclusive=False: other processes may open the same file (owlready2 defaults to an
-        # exclusive SQLite lock). Our own connection, for its busy timeout: owlready2 writes
-        # its table statistics while it opens a file, and with sqlite3's default of 5 s an
-        # open beside a longer write of another process failed ("database is locked").
-        connection = None if filename is None else sqlite3.connect(
-            filename, isolation_level="DEFERRED", check_same_thread=False,
-            timeout=BUSY_TIMEOUT_S)
-        try:
-            world.set_backend(filename=filename or ":memory:", exclusive=False,
-                              connection=connection)
-        except sqlite3.OperationalError as exc:
-            if connection is not None:
-                connection.close()
-            raise KnowledgeError(f"cannot open the store {filename}: {exc} (another process "
-                                 f"has been writing it for over {BUSY_TIMEOUT_S:g} s)",
-                                 term="store") from exc
+        world, filename = opening.connect(path)
         kb = cls(world, filename, reasoner)
-        kb._load_graph_ids()
-        drop_graph_headers(kb._qs, kb._graph_cs)  # owlready2 has just written them again
-        # owlready2 writes its table statistics (ANALYZE) when it opens a store and leaves
-        # that transaction open: its write lock would keep every other process from writing
-        # ("database is locked") until this one wrote something.
-        world.graph.db.commit()
-        if not revision.exists(kb._db) or not setup.exists(kb._db):
-            with kb._write():
-                revision.create(kb._db)
-                setup.create(kb._db)
-        kb.revisions()
-        if kb._needs_init(seed):
-            # Re-checked under the write lock: two processes opening a new file at once
-            # must not both load the ontology or seed the kitchen.
-            with kb._write():
-                if len(kb._graph_cs) < len(GRAPHS):
-                    for iri in GRAPHS:
-                        world.get_ontology(iri)
-                    kb._load_graph_ids()
-                    drop_graph_headers(kb._qs, kb._graph_cs)
-                steps = setup.done(kb._db)
-                # A step is done once; a graph emptied since (by its user) stays empty.
-                if setup.ONTOLOGY not in steps:
-                    if not kb._has_subjects(ONTOLOGY_GRAPH):
-                        kb.load_ontology(ONTOLOGY_FILE)
-                        upgrade.mark_loaded(kb._db, ONTOLOGY_FILE)
-                    setup.mark(kb._db, setup.ONTOLOGY)
-                if seed and setup.INSTANCES not in steps:
-                    if not kb._has_subjects(INSTANCES_GRAPH):
-                        from .seed import seed_kitchen
-                        seed_kitchen(kb)
-                        # In the seed's transaction: a kill -9 during the first start leaves
-                        # an empty store (seeded again on the next open), never a seeded
-                        # kitchen without its inferred graph (which no later open would
-                        # rebuild).
-                        kb.reason(reasoner)
-                    setup.mark(kb._db, setup.INSTANCES)
-        upgrade.document(kb, ONTOLOGY_FILE)
-        if kb.reasoner_used is None:
-            from .reasoning import last_reasoner
-            kb.reasoner_used = last_reasoner(kb)
-        if seed and kb.reasoner_used is None and kb._has_subjects(INSTANCES_GRAPH):
-            kb.reason(reasoner)  # seeded but never reasoned (a store an older version left)
+        opening.initialize(kb, seed, reasoner)
         return kb
 
     def close(self) -> None:
         auto, self.auto_reasoner = self.auto_reasoner, None
         if auto is not None:  # first: its run needs the store open
             auto.stop()
-        with self._lock:
+        self._lock.acquire_write()
+        try:
             if self._closed:
                 return
             self._closed = True
             try:
+                if self._readers is not None:
+                    self._readers.close()
                 self._db.commit()
                 self._world.close()
             finally:
                 if self._lock_file:
                     self._lock_file.close()
+        finally:
+            self._lock.release_write()
 
     def __enter__(self) -> "KnowledgeBase":
         return self
@@ -198,16 +143,6 @@ class KnowledgeBase:
         with self._read():
             return len(self._store(graphs=[graph] if graph else None))
 
-    def _needs_init(self, seed: bool) -> bool:
-        if len(self._graph_cs) < len(GRAPHS):
-            return True
-        steps = setup.done(self._db)
-        return setup.ONTOLOGY not in steps or (seed and setup.INSTANCES not in steps)
-
-    def _has_subjects(self, graph: str) -> bool:
-        """True when ``graph`` holds any triple."""
-        return self.count(graph) > 0
-
     def _cs(self, graphs: Sequence[str]) -> list[int]:
         out = []
         for iri in graphs:
@@ -221,10 +156,18 @@ class KnowledgeBase:
     def _store(self, graphs: Sequence[str] | None = None, named: Sequence[str] | None = None,
                write_graph: str = INSTANCES_GRAPH) -> QuadStore:
         all_cs = self._cs(GRAPHS)
+        db = self._connection()
         return QuadStore(self._qs, self._graph_cs,
                          default_cs=self._cs(graphs) if graphs is not None else all_cs,
                          named_cs=self._cs(named) if named is not None else all_cs,
-                         write_c=self._cs([write_graph])[0])
+                         write_c=self._cs([write_graph])[0], db=db,
+                         read_only=db is not self._db)
+
+    def _connection(self):
+        """What the calling thread reads through: its read's own connection, or (writer
+        thread, in-memory store, no read) owlready2's."""
+        reader = self._readers.current() if self._readers is not None else None
+        return reader if reader is not None else self._db
 
     # ---- transactions ----
     def transaction(self):
@@ -237,18 +180,16 @@ class KnowledgeBase:
         """One write transaction: commit on success, roll back on any exception. Nested
         uses join the outermost transaction (only it commits)."""
         self._check_open()
-        with self._lock:
-            if self._depth:
-                self._depth += 1
-                try:
-                    yield
-                finally:
-                    self._depth -= 1
-                return
+        if not self._lock.acquire_write():  # nested: part of the outermost transaction
+            try:
+                yield
+            finally:
+                self._lock.release_write()
+            return
+        try:
+            self._check_open()  # closed while this waited
             if self._lock_file:
                 fcntl.flock(self._lock_file, fcntl.LOCK_EX)
-            self._depth = 1
-            self._writer = threading.get_ident()
             self._revisions_changed = self._asserted_written = wrote_asserted = False
             self._terms_written = wrote_terms = False
             try:
@@ -263,10 +204,10 @@ class KnowledgeBase:
                 self._db.rollback()
                 raise
             finally:
-                self._depth = 0
-                self._writer = None
                 if self._lock_file:
                     fcntl.flock(self._lock_file, fcntl.LOCK_UN)
+        finally:
+            self._lock.release_write()
         auto = self.auto_reasoner
         if wrote_asserted and auto is not None:  # outside the locks: it only schedules a run
             auto.written(terminology=wrote_terms, revision=self._revisions.asserted)
@@ -286,15 +227,22 @@ class KnowledgeBase:
 
     @contextmanager
     def _read(self, timeout_s: float | None = None) -> Iterator[None]:
-        """The lock for a read; with ``timeout_s``, QueryTimeout if it is not had by then."""
+        """The lock for a read (shared with other reads; see :mod:`ontology.rwlock`), and
+        outside the writer thread a connection of the read's own; with ``timeout_s``,
+        QueryTimeout if the lock is not had by then."""
         self._check_open()
-        if not self._lock.acquire(timeout=-1 if timeout_s is None else max(timeout_s, 0.0)):
+        if not self._lock.acquire_read(timeout_s):
             raise QueryTimeout(f"the knowledge base was busy for the whole time limit of "
                                f"{timeout_s:g} s", term="timeout_s")
         try:
-            yield
+            self._check_open()  # closed while this waited
+            if self._readers is None or self._lock.is_writer():
+                yield
+            else:
+                with self._readers.reading():
+                    yield
         finally:
-            self._lock.release()
+            self._lock.release_read()
 
     def _check_open(self) -> None:
         if self._closed:
@@ -339,7 +287,7 @@ class KnowledgeBase:
             if left is not None and left <= 0:
                 raise QueryTimeout(f"query exceeded its time limit of {timeout_s} s",
                                    term="timeout_s")
-            with _sparql.deadline_guard(store, self._db, left):
+            with _sparql.deadline_guard(store, self._connection(), left):
                 return _sparql.run_query(store, parsed, init_bindings=bindings,
                                          native_world=native, text=sparql)
 
@@ -408,85 +356,6 @@ class KnowledgeBase:
                                  term=os.fspath(source)) from exc
         self.add_triples(list(g), graph=graph)
         return len(g)
-
-    # ---- reasoning ----
-    def reason(self, reasoner: str = "auto") -> str:
-        """Rebuild the inferred graph from the asserted graphs; returns which reasoner ran
-        ("hermit" when java is on PATH, else "owlrl")."""
-        from .reasoning import run_reasoner
-        if reasoner == "auto":
-            reasoner = self.default_reasoner
-        if reasoner not in REASONERS:
-            raise KnowledgeError(f"unknown reasoner {reasoner!r}; use one of {REASONERS}",
-                                 term=reasoner)
-        used = run_reasoner(self, reasoner)
-        self.reasoner_used = used
-        return used
-
-    def refresh(self) -> str | None:
-        """Reason only if static facts changed since the last run; returns which ran."""
-        return self.reason() if self.stale or self.reasoner_used is None else None
-
-    @property
-    def stale(self) -> bool:
-        """Whether the asserted graphs changed since the inferred graph was built (as the store
-        says: writes of other processes and of earlier, killed ones count)."""
-        return not self.revisions().fresh
-
-    def revisions(self) -> Revisions:
-        """The store's revision counters, read now (see :mod:`ontology.revision`)."""
-        with self._read():
-            self._revisions = revision.read(self._db)
-        return self._revisions
-
-    @property
-    def last_revisions(self) -> Revisions:
-        """The counters as this process last read or committed them (no lock, no I/O)."""
-        return self._revisions
-
-    def auto_reason(self, *, delay_s: float = 0.5, max_delay_s: float = 10.0,
-                    wait_s: float = 60.0) -> "AutoReasoner":
-        """Keep the inferred graph fresh from now until :meth:`close`: writes schedule a
-        reasoning run, reads that see the inferred graph wait for it (see
-        :class:`ontology.autoreason.AutoReasoner` for the arguments)."""
-        from .autoreason import AutoReasoner
-        if self.auto_reasoner is None:
-            self.auto_reasoner = AutoReasoner(self, delay_s=delay_s, max_delay_s=max_delay_s,
-                                              wait_s=wait_s)
-            self.auto_reasoner.start()
-        return self.auto_reasoner
-
-    def wait_fresh(self, terminology_only: bool = False) -> None:
-        """Before a read that sees the inferred graph: with :meth:`auto_reason` on, wait until
-        it was rebuilt over every committed write (or the run failed, or ``wait_s`` passed).
-        Not inside a write transaction: its reads see its own state, and no run can start
-        before it commits (the write's own validation must not force a run per write).
-
-        ``terminology_only``: for reads that find types and capabilities through
-        ``rdfs:subClassOf*`` paths themselves (the named queries of REST, offers and
-        planning): they need the reasoner only for what the class and property axioms entail
-        (equivalences, say), so they wait only when a write since the last run may have
-        changed those; a REST create of an object then reads back at once, without a run."""
-        auto = self.auto_reasoner
-        if auto is not None and self._writer != threading.get_ident():
-            if terminology_only and auto.terminology_revision <= self._revisions.inferred:
-                return
-            auto.wait_fresh()
-
-    @staticmethod
-    def _sees_inferred(graphs: Sequence[str] | None) -> bool:
-        return graphs is None or any(str(g).rstrip("#") == INFERRED_GRAPH for g in graphs)
-
-    def inference_status(self) -> dict:
-        """Whether the inferred graph is fresh, who built it when, and the automatic
-        reasoning's state, without waiting for any lock (for health checks)."""
-        revs, auto = self._revisions, self.auto_reasoner
-        status = {"fresh": revs.fresh, "revision": revs.asserted,
-                  "inferred_revision": revs.inferred, "reasoner": self.reasoner_used,
-                  "reasoned_at": revs.reasoned_at, "automatic": auto is not None}
-        status.update(auto.status() if auto is not None else
-                      {"pending": False, "runs": 0, "last_error": None})
-        return status
 
     def clear_inferred(self) -> None:
         with self._write():

@@ -7,20 +7,20 @@ covers all of SPARQL 1.1 and runs here over :class:`ontology.store.QuadStore`. B
 an ``rdflib.query.Result`` built from the same term mapping, so answers are identical.
 
 Time limits: rdflib's path checks a deadline inside every triple scan; the native path aborts
-its SQL statement through ``sqlite3.Connection.set_progress_handler`` (Python docs, sqlite3).
+its SQL statement through ``sqlite3.Connection.set_progress_handler`` (Python docs, sqlite3),
+on the connection of that read only (:mod:`ontology.readers`).
 """
 from __future__ import annotations
 
 import re
 import sqlite3
 import threading
-import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from functools import lru_cache
 
 from pyparsing import ParseException
-from rdflib import Literal, URIRef, Variable
+from rdflib import URIRef
 from rdflib.graph import Dataset
 import rdflib.plugins.sparql as rdflib_sparql
 from rdflib.plugins.sparql import parser as sparql_parser
@@ -33,8 +33,10 @@ from rdflib.plugins.sparql.update import evalUpdate
 from rdflib.query import Result
 
 from . import sparql_algebra  # noqa: F401  (rdflib fixes: FILTER(false), empty VALUES, CONSTRUCT)
-from .errors import KnowledgeError, QueryTimeout, SparqlSyntaxError, UpdateTooLarge
+from .errors import KnowledgeError, SparqlSyntaxError, UpdateTooLarge
+from .readers import check_timeout, deadline_guard  # noqa: F401  (part of this module's API)
 from .sparql_data import DataSyntaxError, DataTermError, parse_data_update
+from .sparql_native import _native_text, native_result, native_rows, native_safe
 from .store import QuadStore
 from .vocab import BASE_IRI, GRAPHS
 
@@ -42,7 +44,6 @@ from .vocab import BASE_IRI, GRAPHS
 # this off, rdflib's USING copies the named graph of the dataset into the WHERE's default graph.
 rdflib_sparql.SPARQL_LOAD_GRAPHS = False
 
-_PROGRESS_STEPS = 2000  # SQLite VM instructions between deadline checks
 # rdflib's pyparsing grammar is not thread-safe (concurrent parses fail with
 # "Param.postParse2() missing ... tokenList"): parse one query at a time per process.
 PARSE_LOCK = threading.Lock()
@@ -268,32 +269,10 @@ def run_update(store: QuadStore, update: Update,
                    dict(init_bindings or {}))
 
 
-# Algebra owlready2's engine answers exactly like rdflib. Anything else (FILTER expressions,
-# VALUES, BIND, aggregates, ORDER BY, OPTIONAL, MINUS, GRAPH, literals in patterns) is left to
-# rdflib: owlready2 mistypes VALUES literals, fails on some aggregates in SQL, and orders and
-# compares typed literals its own way.
-_NATIVE_NODES = frozenset({"SelectQuery", "Project", "Distinct", "Reduced", "Slice", "BGP",
-                           "Join", "Union"})
-
-
-def native_safe(algebra) -> bool:
-    """Whether a query's algebra only uses nodes that owlready2 evaluates like rdflib."""
-    if not isinstance(algebra, CompValue) or algebra.name not in _NATIVE_NODES:
-        return False
-    if algebra.name == "BGP":
-        return all(not isinstance(term, Literal) for triple in algebra.triples for term in triple)
-    if algebra.name == "SelectQuery" and dict.get(algebra, "datasetClause"):
-        return False
-    # dict.get: CompValue.get raises for a missing key
-    children = (dict.get(algebra, k) for k in ("p", "p1", "p2"))
-    return all(native_safe(child) for child in children if child is not None)
-
-
 def _native_select(store: QuadStore, world, text: str) -> Result | None:
     """owlready2's SQL translation of a SELECT, or None when it cannot handle the query."""
-    try:
-        prepared = world.prepare_sparql(text)
-    except Exception:  # unsupported feature or an entity owlready2 does not know: use rdflib
+    prepared = prepare_native(world, text)
+    if prepared is None:
         return None
     try:
         return native_result(store, prepared, ())
@@ -303,69 +282,16 @@ def _native_select(store: QuadStore, world, text: str) -> Result | None:
         return None  # owlready2 produced SQL SQLite refuses: rdflib answers instead
 
 
-def native_rows(store: QuadStore, prepared, params) -> tuple[list[str], list[tuple]] | None:
-    """Run an owlready2 prepared SELECT and map its raw rows (storids, values and datatypes)
-    to tuples of rdflib terms with the store's term mapping; None if it has computed columns
-    (aggregates, BIND: rdflib keeps their exact datatypes)."""
-    types = list(prepared.column_types)
-    if not types or any(t not in ("objs", "datas", "quads") for t in types):
+def prepare_native(world, text: str):
+    """owlready2's prepared query for ``text``, or None when it cannot compile it (a feature
+    it lacks, an entity it does not know). Under the parse lock: the translation shares
+    owlready2's caches and looks terms up through its one connection (no write runs beside
+    a read, and only one read at a time gets here)."""
+    try:
+        with PARSE_LOCK:
+            return world.prepare_sparql(text)
+    except Exception:
         return None
-    names = [n.lstrip("?") for n in prepared.column_names]
-    raws = []
-    for n, raw in enumerate(prepared.execute_raw(params)):
-        if n % 128 == 0:
-            store._tick()
-        raws.append(raw)
-    ids: set[int] = set()  # one lookup for all IRIs instead of one per cell
-    for raw in raws:
-        i = 0
-        while i < len(types):
-            if types[i] == "objs":
-                ids.add(raw[i])
-                i += 1
-            else:
-                if raw[i + 1] == "o":
-                    ids.add(raw[i])
-                i += 2
-    nodes = store.nodes({x for x in ids if isinstance(x, int)})
-    rows = []
-    for raw in raws:
-        row, i = [], 0
-        while i < len(types):
-            if types[i] == "objs":
-                row.append(None if raw[i] is None else nodes[raw[i]])
-                i += 1
-            else:
-                value, d = raw[i], raw[i + 1]
-                row.append(None if value is None else nodes[value] if d == "o"
-                           else store.to_literal(value, d))
-                i += 2
-        rows.append(tuple(row))
-    return names, rows
-
-
-def native_result(store: QuadStore, prepared, params) -> Result | None:
-    """:func:`native_rows` as an ``rdflib.query.Result``."""
-    got = native_rows(store, prepared, params)
-    if got is None:
-        return None
-    names, rows = got
-    variables = [Variable(n) for n in names]
-    result = Result("SELECT")
-    result.vars = variables
-    result.bindings = [{v: x for v, x in zip(variables, row) if x is not None} for row in rows]
-    return result
-
-
-_PARAM = re.compile(r"\?([A-Za-z_][A-Za-z0-9_]*)\b")
-
-
-def _native_text(text: str, names: list[str]) -> str:
-    """The same query for owlready2's engine: bound variables become ``??1``, ``??2``...
-    (owlready2's parameter syntax). Only our constant query texts are rewritten."""
-    index = {name: i + 1 for i, name in enumerate(names)}
-    return _PARAM.sub(lambda m: f"??{index[m.group(1)]}" if m.group(1) in index
-                      else m.group(0), text)
 
 
 def select(kb, text: str, **bindings) -> list[tuple]:
@@ -383,53 +309,15 @@ def select(kb, text: str, **bindings) -> list[tuple]:
             params = [store.storid(str(v)) for v in bindings.values()]
             if any(p is None for p in params):
                 return []  # a bound IRI the store has never seen matches nothing
-            try:
-                prepared = kb._world.prepare_sparql(_native_text(text, names))
-            except Exception:  # owlready2 cannot compile it (or misses a term): use rdflib
-                prepared = None
-            if prepared is not None:
+            prepared = prepare_native(kb._world, _native_text(text, names))
+            if prepared is not None:  # else owlready2 cannot compile it: rdflib answers
                 got = native_rows(store, prepared, params)
                 if got is not None:
                     return got[1]
         return [tuple(r) for r in run_query(store, parse_query(text), init_bindings=bindings)]
 
 
-def check_timeout(timeout_s: float | None) -> None:
-    """KnowledgeError unless ``timeout_s`` is None or a positive number of seconds."""
-    if timeout_s is not None and (isinstance(timeout_s, bool) or not isinstance(
-            timeout_s, (int, float)) or not timeout_s > 0):
-        raise KnowledgeError(f"timeout_s must be a positive number, not {timeout_s!r}",
-                             term="timeout_s")
-
-
-class deadline_guard:
-    """Context manager: set ``store.deadline`` and an SQLite progress handler for the duration.
-    A statement interrupted by the handler surfaces as :class:`QueryTimeout`."""
-
-    def __init__(self, store: QuadStore, db, timeout_s: float | None) -> None:
-        check_timeout(timeout_s)
-        self.store, self.db, self.timeout_s = store, db, timeout_s
-
-    def __enter__(self):
-        if self.timeout_s is not None:
-            deadline = time.monotonic() + self.timeout_s
-            self.store.deadline = deadline
-            self.db.set_progress_handler(lambda: int(time.monotonic() > deadline),
-                                         _PROGRESS_STEPS)
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if self.timeout_s is not None:
-            self.db.set_progress_handler(None, _PROGRESS_STEPS)
-            self.store.deadline = None
-            if exc_type is not None and exc_type.__name__ == "OperationalError" \
-                    and "interrupt" in str(exc):
-                raise QueryTimeout(f"query exceeded its time limit of {self.timeout_s} s",
-                                   term="timeout_s") from exc
-        return False
-
-
 __all__ = ["parse_query", "parse_update", "parse_update_slow", "split_dataset", "check_update",
            "reads_store", "run_query",
-           "run_update", "deadline_guard", "select", "native_rows", "native_result",
-           "PARSE_LOCK"]
+           "run_update", "deadline_guard", "check_timeout", "select", "prepare_native",
+           "native_rows", "native_result", "PARSE_LOCK"]

@@ -98,7 +98,9 @@ def may_be_axiom(p, o) -> bool:
 
 class QuadStore(Store):
     """rdflib view of an owlready2 quadstore (``world.graph``). Not thread-safe by itself:
-    :class:`ontology.KnowledgeBase` serialises access behind its lock."""
+    :class:`ontology.KnowledgeBase` guards access with its lock. ``db``: the connection it
+    reads through (a concurrent read's own, :mod:`ontology.readers`; default: owlready2's);
+    ``read_only``: writes raise (a read's view)."""
 
     context_aware = True
     graph_aware = True
@@ -106,10 +108,13 @@ class QuadStore(Store):
     transaction_aware = False
 
     def __init__(self, quadstore, graph_cs: dict[str, int], *, default_cs: Sequence[int],
-                 named_cs: Sequence[int], write_c: int, deadline: float | None = None) -> None:
+                 named_cs: Sequence[int], write_c: int, deadline: float | None = None,
+                 db=None, read_only: bool = False) -> None:
         super().__init__()
         self.qs = quadstore
-        self.execute = quadstore.execute
+        self.db = quadstore.db if db is None else db
+        self.execute = self.db.execute
+        self.read_only = read_only
         self.iri_to_c = dict(graph_cs)
         self.c_to_iri = {c: iri for iri, c in graph_cs.items()}
         self.default_cs = tuple(default_cs)
@@ -233,7 +238,12 @@ class QuadStore(Store):
     def add_graph(self, graph) -> None:
         self._write_c_for(graph)  # only the knowledge base's own graphs exist
 
+    def _check_writable(self) -> None:
+        if self.read_only:  # owlready2 would write new terms through its own connection
+            raise RuntimeError("a write through a read-only view of the knowledge base")
+
     def remove_graph(self, graph) -> None:
+        self._check_writable()
         c = self._write_c_for(graph)
         self.touched.add(c)
         self.axioms_touched = True
@@ -330,6 +340,7 @@ class QuadStore(Store):
                    for t in ("objs", "datas"))
 
     def add(self, triple, context, quoted: bool = False) -> None:
+        self._check_writable()
         c = self._write_c_for(context)
         self.touched.add(c)
         s, p, o = triple
@@ -347,6 +358,7 @@ class QuadStore(Store):
                          (c, rs, rp, self.node_id(o, create=True)))
 
     def remove(self, triple, context=None) -> None:
+        self._check_writable()
         cs = self._cs_for(context) if context is not None else tuple(self.c_to_iri)
         self.touched.update(cs)
         self.axioms_touched = self.axioms_touched or may_be_axiom(triple[1], triple[2])

@@ -30,11 +30,12 @@ ROUTERS = (health.router, *resources.ROUTERS, state.router, services.router, req
            executions.router, plans.router, sparql.router, graph_store.router,
            suitability.router)
 
-# Worker threads for SPARQL queries, apart from the default pool. One: the knowledge base
-# evaluates a query under its one lock, so more threads only queued on that lock, and each
-# queued query ran its whole time limit later, after its client had been answered 503 (four
-# heavy queries at once held every REST read up for 40 s). A query waits for this thread
-# within its time limit, and one whose time ran out waiting never starts.
+# Worker threads for SPARQL queries, apart from the default pool (where REST reads run beside
+# a query: reads share the knowledge base's lock). One: a query's evaluation is Python under
+# the GIL, so heavy queries at once would only split the processor, each running out its time
+# limit with less done. A query waits for this thread within its time limit, and one whose
+# time ran out waiting never starts (queued queries once ran their whole limit after their
+# clients had been answered 503).
 SPARQL_THREADS = 1
 
 # The web page (clients/web): static files, no build step; index at "/", the rest under /web.

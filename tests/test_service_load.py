@@ -200,7 +200,7 @@ async def test_a_query_given_up_while_a_write_holds_the_store_never_runs(tmp_pat
         held, release = threading.Event(), threading.Event()
 
         def write() -> None:
-            with kb._lock:
+            with kb.transaction():
                 held.set()
                 release.wait(60)
         writer = threading.Thread(target=write)

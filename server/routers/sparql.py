@@ -4,7 +4,8 @@ Queries are open and answered in the format negotiated from ``Accept``; updates 
 bearer token. Every call to the knowledge base runs in a worker thread; a query that runs past
 ``sparql_timeout_s`` is answered 503 and its thread abandoned, so a heavy query can stall
 neither the event loop nor, thanks to a separate thread limiter, other requests' threads.
-Queries run one at a time (the knowledge base evaluates each under its one lock), and the time
+Queries run one at a time (one worker thread, :data:`server.app.SPARQL_THREADS`; REST reads run
+beside them), and the time
 limit counts from the request's start: a query still waiting when its time is up never runs.
 A query first waits for the inferred graph to be rebuilt over the writes acknowledged before it
 (read-your-writes; :meth:`ontology.KnowledgeBase.wait_fresh`), outside its time limit: that
