@@ -18,6 +18,13 @@ from .vocab import HISTORY_GRAPH, INSTANCES_GRAPH, STATE_GRAPH
 
 SCENARIO = Path(__file__).resolve().parents[1] / "planner" / "scenarios" / "kitchen.json"
 
+# These differ from the simulator's models (simulator/objects.py: OBJECTS, on which the six
+# paper runs are calibrated; simulator/robot_models.py): e.g. CAPDI's opening 0.085 m here,
+# 0.175 m there, and the sugar 0.095 m wide here, 0.07 m there. They are kept: the service's
+# capacity checks (server/planning.py) and competence factors (server/competence.py) use
+# these, and taking the simulator's changes its answers (CAPDI could no longer hold the juice,
+# 0.09 m, with this opening; with the simulator's, CAPDI becomes the composition's choice for
+# the juice into the fridge, task 13).
 ROBOT_QUANTITIES = {  # payload kg, gripper opening m, reach m, max speed m/s, wrist torque N m
     "MobileManipulator": dict(payload=1.5, gripper_opening=0.085, reach=0.9,
                               max_wrist_torque=6.8),

@@ -85,3 +85,20 @@ def _restrict_to_holders(tasks: list[dict], robots: list[dict], actors: dict[str
         for robot in able:
             if robot["id"] not in refused and specific not in robot["capabilities"]:
                 robot["capabilities"].append(specific)
+
+
+def unholdable(problem: dict) -> list[dict]:
+    """Why no robot of ``problem`` can do a task whose object every robot able to do it
+    cannot hold (:func:`_restrict_to_holders` gave it a capability nobody has): one error
+    per such task, ``{"loc": ["problem", "tasks", i, "object"], "msg": ...}`` naming each
+    robot's limit; empty when there is none."""
+    errors = []
+    for i, task in enumerate(problem["tasks"]):
+        refused = (task.get("meta") or {}).get("cannot_hold")
+        if refused and not any(task["capability"] in r["capabilities"]
+                               for r in problem["robots"]):
+            why = "; ".join(f"{robot}: {reason}" for robot, reason in sorted(refused.items()))
+            errors.append({"loc": ["problem", "tasks", i, "object"],
+                           "msg": f"no robot can hold {task['object']!r} for task "
+                                  f"{task['id']!r} ({why})"})
+    return errors

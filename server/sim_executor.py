@@ -14,7 +14,9 @@ Running tasks are handed over by spatial suitability (the paper's allocate-then-
 never to a robot that another running execution still needs.
 :func:`auto` (the default executor) simulates what the kitchen can simulate — its robots, and
 tasks that say which object they move to a place over one of its surfaces — and replays
-anything else (a recipe a user wrote for objects the kitchen does not have).
+anything else. An object a user added to the knowledge base is built into the kitchen as a
+box of its recorded mass and dimensions (:func:`added_objects`); one without them is
+replayed (:func:`auto`) or refused (:func:`pybullet`), saying why.
 
 The kitchen starts as the knowledge base says it is (:func:`start_state`): its objects stand
 where their last recorded locations are (:mod:`simulator.placement`), not in the grocery box
@@ -29,7 +31,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from datetime import datetime, timezone
 from typing import Any
 
@@ -47,29 +49,67 @@ POLL_S = 0.02
 
 
 async def pybullet(runner: Any, ex: Any) -> None:
-    """Simulate the execution, from where the knowledge base says the objects are."""
-    start = await anyio.to_thread.run_sync(start_state, runner.kb)
-    await _simulate(runner, ex, start)
+    """Simulate the execution, from where the knowledge base says the objects are; an
+    object the kitchen does not have is built from the knowledge base's facts, and one that
+    cannot be (:func:`added_objects`) refuses the execution, saying why."""
+    added, unbuilt = await anyio.to_thread.run_sync(added_objects, runner.kb, ex.problem)
+    if unbuilt:
+        raise ExecutionRefused(_why_unbuilt(unbuilt))
+    start = await anyio.to_thread.run_sync(start_state, runner.kb, added)
+    await _simulate(runner, ex, start, added)
 
 
-def start_state(kb: Any) -> dict[str, str]:
+def added_objects(kb: Any, problem: dict) -> tuple[dict[str, Any], dict[str, str]]:
+    """``(built, unbuilt)``: the objects the problem's tasks move that the kitchen is not
+    built with -> the box the kitchen builds for each from the knowledge base's mass, width
+    (the grasp span), depth and height (:func:`simulator.objects.spec_from_record`), and
+    those it cannot build -> why (a fact missing or out of range, no such object, no
+    knowledge base). Blocking (SPARQL) when there are any: call it in a worker thread."""
+    from simulator.objects import OBJECTS, spec_from_record
+
+    names = sorted({t["object"] for t in problem.get("tasks", [])
+                    if isinstance(t.get("object"), str)} - set(OBJECTS))
+    if not names:
+        return {}, {}
+    if kb is None:
+        return {}, {n: f"no knowledge base says what {n!r} is" for n in names}
+    from ontology import crud
+
+    records = {o["id"]: o for o in crud.list_(kb, "object")}
+    built, unbuilt = {}, {}
+    for name in names:
+        try:
+            if name not in records:
+                raise ValueError(f"{name!r} is no object of the knowledge base")
+            built[name] = spec_from_record(records[name])
+        except ValueError as exc:
+            unbuilt[name] = str(exc)
+    return built, unbuilt
+
+
+def _why_unbuilt(unbuilt: Mapping[str, str]) -> str:
+    name = min(unbuilt)
+    return f"{name!r} is not an item of the kitchen, and it cannot build it: {unbuilt[name]}"
+
+
+def start_state(kb: Any, added: Collection[str] = ()) -> dict[str, str]:
     """Where the kitchen's objects are now, by the knowledge base: object -> surface (``on``
     or ``inside`` it alike: the kitchen stands an item on the surface of what holds it).
     A place the kitchen does not have counts as the first place it is part of that the
     kitchen has (a spot a user added on the table is the table). Objects without a recorded
-    location, objects the kitchen does not have, or no knowledge base, are left out (they
-    start where the kitchen builds them, or nowhere). Blocking (SPARQL): call it in a worker
-    thread."""
+    location, objects the kitchen does not have (but the ``added`` ones it is built with:
+    :func:`added_objects`), or no knowledge base, are left out (they start where the kitchen
+    builds them, or nowhere). Blocking (SPARQL): call it in a worker thread."""
     if kb is None:
         return {}
     from ontology import crud
     from ontology import state as kb_state
+    from simulator.objects import OBJECTS
     from simulator.placement import LOCATION_SURFACE
-    from simulator.world import OBJECTS
 
     where = kb_state.state(kb)["objects"]
     known = {*LOCATION_SURFACE, *LOCATION_SURFACE.values()}
-    mine = {obj: where[obj]["surface"] for obj in sorted(set(where) & set(OBJECTS))}
+    mine = {obj: where[obj]["surface"] for obj in sorted(set(where) & {*OBJECTS, *added})}
     if set(mine.values()) <= known:
         return mine
     part_of = {p["id"]: p.get("part_of") for p in crud.list_(kb, "surface")}
@@ -109,9 +149,11 @@ def _kitchen_place(place: str, part_of: Mapping[str, str | None], known: set[str
     return place
 
 
-async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
-    """Run the simulation from ``start`` and relay its events (see the module's docstring);
-    ``start`` is read once, before, so :func:`auto`'s check and the run see the same state."""
+async def _simulate(runner: Any, ex: Any, start: Mapping[str, str],
+                    added: Mapping[str, Any]) -> None:
+    """Run the simulation from ``start``, in a kitchen built with the ``added`` objects too
+    (:func:`added_objects`), and relay its events (see the module's docstring); both are read
+    once, before, so :func:`auto`'s check and the run see the same state."""
     from simulator.executor import run  # pybullet is imported only when this executor runs
 
     problem = planner.Problem.from_dict(ex.problem)
@@ -123,7 +165,7 @@ async def _simulate(runner: Any, ex: Any, start: Mapping[str, str]) -> None:
             from simulator.suitability.kitchen_policy import kitchen_handover_policy
             from simulator.world import Kitchen
 
-            kitchen = Kitchen(runner.scenario)
+            kitchen = Kitchen(runner.scenario, extra_objects=added)
             steps = run(ex.schedule, problem, kitchen=kitchen, start=start,
                         handover_policy=not_borrowing_elsewhere(
                             kitchen_handover_policy(runner.scenario), runner, ex.id))
@@ -190,22 +232,25 @@ def not_borrowing_elsewhere(policy: Any, runner: Any, execution: str) -> Any:
     return without_busy
 
 
-def simulable(problem: dict, scenario: str, start: Mapping[str, str] | None = None) -> bool:
+def simulable(problem: dict, scenario: str, start: Mapping[str, str] | None = None,
+              added: Mapping[str, Any] | None = None) -> bool:
     """Whether the simulated kitchen can run ``problem``: its robots are the kitchen's,
-    every task names an object of the kitchen and an action, puts it at a place the kitchen
-    has (one of its own, or one the problem gives a position for over one of its surfaces),
-    and the kitchen can put the objects its tasks move where ``start`` (:func:`start_state`;
-    None: in the box) says they are. Blocking when some object is out of the box or some
-    place is not the kitchen's own (a kitchen is built to try, ~0.1 s): call it in a worker
-    thread then."""
+    every task names an object of the kitchen (or one of ``added``: :func:`added_objects`)
+    and an action, puts it at a place the kitchen has (one of its own, or one the problem
+    gives a position for over one of its surfaces), and the kitchen can put the objects its
+    tasks move where ``start`` (:func:`start_state`; None: in the box) says they are (an
+    added one must have a recorded location). Blocking when some object is out of the box,
+    added, or some place is not the kitchen's own (a kitchen is built to try, ~0.1 s): call
+    it in a worker thread then."""
     from simulator.layout import scenario_agents
-    from simulator.world import OBJECTS
+    from simulator.objects import OBJECTS
 
     robots = set(scenario_agents(scenario))
+    items = {*OBJECTS, *(added or {})}
     return (all(r["id"] in robots for r in problem["robots"])
-            and all(t.get("object") in OBJECTS and t.get("action") for t in problem["tasks"])
+            and all(t.get("object") in items and t.get("action") for t in problem["tasks"])
             and placeable(scenario, start or {}, {t["object"] for t in problem["tasks"]},
-                          _places_not_the_kitchens(problem)))
+                          _places_not_the_kitchens(problem), added))
 
 
 def _places_not_the_kitchens(problem: dict) -> dict[str, Any]:
@@ -220,19 +265,28 @@ def _places_not_the_kitchens(problem: dict) -> dict[str, Any]:
 
 
 def placeable(scenario: str, start: Mapping[str, str], moved: set[str],
-              places: Mapping[str, Any] | None = None) -> bool:
-    """Whether ``scenario``'s kitchen can put the ``moved`` objects where ``start`` says
-    (the others are set aside where it cannot), and has a surface under each of ``places``
-    (place -> position: :func:`simulator.motion.surface_at`): tried in a kitchen of its own,
-    so unknown surfaces, crowded ones (no free spot) and items that would not stand count
-    alike. Builds none when every object is in the box and there are no such places."""
+              places: Mapping[str, Any] | None = None,
+              added: Mapping[str, Any] | None = None) -> bool:
+    """Whether ``scenario``'s kitchen, built with the ``added`` objects too, can put the
+    ``moved`` objects where ``start`` says (the others are set aside where it cannot; an
+    added one must be in ``start``), and has a surface under each of ``places`` (place ->
+    position: :func:`simulator.motion.surface_at`): tried in a kitchen of its own, so
+    unknown surfaces, crowded ones (no free spot) and items that would not stand count
+    alike. Builds none when every object is in the box, none is added and there are no
+    such places."""
     from simulator.motion import MotionError, surface_at
     from simulator.placement import IN_BOX, PlacementError, place
     from simulator.world import Kitchen
 
-    if all(surface == IN_BOX for surface in start.values()) and not places:
+    added = added or {}
+    if not added and all(surface == IN_BOX for surface in start.values()) and not places:
         return True
-    kitchen = Kitchen(scenario)
+    nowhere = sorted(set(added) & moved - set(start))
+    if nowhere:
+        log.info("the %s kitchen cannot run it: %r has no recorded location", scenario,
+                 nowhere[0])
+        return False
+    kitchen = Kitchen(scenario, extra_objects=added)
     try:
         for name, position in (places or {}).items():
             surface_at(kitchen, name, position)
@@ -247,11 +301,16 @@ def placeable(scenario: str, start: Mapping[str, str], moved: set[str],
 
 async def auto(runner: Any, ex: Any) -> None:
     """:func:`pybullet` when the kitchen can simulate the problem from where the knowledge
-    base says its objects are, else the replay."""
-    start = await anyio.to_thread.run_sync(start_state, runner.kb)
-    if await anyio.to_thread.run_sync(simulable, ex.problem, runner.scenario, start):
-        await _simulate(runner, ex, start)
+    base says its objects are (objects it does not have built from the knowledge base's
+    facts: :func:`added_objects`), else the replay."""
+    added, unbuilt = await anyio.to_thread.run_sync(added_objects, runner.kb, ex.problem)
+    start = await anyio.to_thread.run_sync(start_state, runner.kb, added)
+    if not unbuilt and await anyio.to_thread.run_sync(simulable, ex.problem, runner.scenario,
+                                                      start, added):
+        await _simulate(runner, ex, start, added)
     else:
+        if unbuilt:
+            log.info("execution %s is replayed: %s", ex.id, _why_unbuilt(unbuilt))
         await replay(runner, ex)
 
 

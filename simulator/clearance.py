@@ -23,8 +23,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from simulator.world import OBJECTS
-
 GAP = 0.02     # m kept above any other item
 SIDE_GAP = 0.01  # m kept beside any other item (items are put down to ~1 cm of their aim)
 SLOPE = 1.0    # rise per metre of travel of the lowest clear profile (45°)
@@ -51,7 +49,7 @@ class Obstacle(NamedTuple):
 
 def footprint(kitchen: Any, name: str) -> Footprint:
     """The item's footprint at its current heading."""
-    spec = OBJECTS[name]
+    spec = kitchen.specs[name]
     x, y, z, w = kitchen.object_pose(name)[1]
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     if spec.shape == "cylinder":
@@ -72,7 +70,7 @@ def obstacles(kitchen: Any, obj: str, reserved: bool = True) -> list[Obstacle]:
         if reserved and other in kitchen.reserved:
             places.append(np.asarray(kitchen.reserved[other], float))
         shape = footprint(kitchen, other)
-        out += [Obstacle(other, p[:2], float(p[2]) + OBJECTS[other].height / 2, shape)
+        out += [Obstacle(other, p[:2], float(p[2]) + kitchen.specs[other].height / 2, shape)
                 for p in places]
     return out
 
@@ -109,7 +107,7 @@ def _need(kitchen: Any, obj: str, points: np.ndarray, obs: list[Obstacle]) -> np
     """Lowest centre height at which ``obj`` clears the obstacles at each point (-inf where
     none is near). O(N · K)."""
     shape = footprint(kitchen, obj)
-    half_h = OBJECTS[obj].height / 2
+    half_h = kitchen.specs[obj].height / 2
     need = np.full(len(points), -np.inf)
     for o in obs:
         near = _within(points[:, :2], shape, o.xy, o.shape, SIDE_GAP)

@@ -5,7 +5,8 @@ place, retreat; CAPDI drives along its path; the fridge door opens by its motor 
 fridge task and closes after the last one. All active tasks advance each physics step, so
 robots move at the same time. A task starts at
 ``max(scheduled start, predecessors' measured finish, its agents free)``; one whose
-predecessor failed fails as it starts, without being done. Per task we
+predecessor failed fails as it starts, without being done, and so does one whose agent
+cannot hold its object (:func:`simulator.grip.cannot_hold`). Per task we
 record the simulated start, finish and outcome (the object rests on the target surface,
 from contact points, and stands upright: within UPRIGHT_TOLERANCE, a carton on its side is not
 put away); the measured makespan is the last finish.
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from planner import Problem
-from simulator import motion, placement
+from simulator import grip, motion, placement
 from simulator.manipulation import (destination, handover_point, pick_and_place,
                                     planned_waypoints, unreachable_segment)
 from simulator.motion import MotionError
@@ -98,8 +99,12 @@ def run(schedule: Any, problem: Problem, *, handover_policy: HandoverPolicy | No
                 raise ExecutionError(f"problem.tasks[{i}].object: {t.metadata['object']!r} is "
                                      f"not an item of the kitchen (known: "
                                      f"{', '.join(kitchen.objects)})")
+        moved = {t.metadata.get("object") for t in problem.tasks}
+        nowhere = sorted(moved & set(kitchen.extra_objects) - set(start or {}))
+        if nowhere:  # it is built aside, out of every robot's reach
+            raise ExecutionError(f"start: {nowhere[0]!r} has no recorded location")
         kitchen.reset()
-        _place(kitchen, start, {t.metadata.get("object") for t in problem.tasks})
+        _place(kitchen, start, moved)
         # _loop takes the items' rest poses as it begins: after placing, which therefore
         # is no disturbance
         yield from _loop(kitchen, plan, tasks, robots, policy, problem.locations)
@@ -144,13 +149,14 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
 
     def free_agents(task_id: str, current: str) -> list[str]:
         rec = records[task_id]
-        # nor one the problem says cannot hold the task's object (payload, gripper opening:
-        # the planner left it out of the task; the kitchen's models do not know these limits)
+        # nor one that cannot hold the task's object (payload, gripper opening), as the
+        # problem says (the planner left it out of the task) or the kitchen's arm models do
         meta = tasks[task_id].metadata.get("meta")
         unfit = (meta.get("cannot_hold") or {}) if isinstance(meta, dict) else {}
         out = []
         for rid in robots:
-            if rid == current or "PickAndPlace" not in robots[rid].capabilities or rid in unfit:
+            if (rid == current or "PickAndPlace" not in robots[rid].capabilities or rid in unfit
+                    or grip.cannot_hold(kitchen, rid, rec.object)):
                 continue
             overlap = any(b["robot"] == rid and b["start"] < rec.planned_finish
                           and b["finish"] > rec.planned_start for b in plan)
@@ -163,6 +169,8 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         t = _meta(tasks[task_id])
         rec = records[task_id]
         obj = rec.object
+        if grip.cannot_hold(kitchen, agent, obj):  # fails the task, saying why
+            raise MotionError(grip.cannot_hold(kitchen, agent, obj))
         dest = destination(t)
         # a place the kitchen does not have fails the task here, naming it (MotionError)
         place = motion.slot_xyz(kitchen, obj, dest, locations.get(dest))

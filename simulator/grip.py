@@ -38,6 +38,19 @@ def grasp(kitchen: Any, agent: str, obj: str) -> int:
     return cid
 
 
+def cannot_hold(kitchen: Any, agent: str, obj: str) -> str | None:
+    """Why ``agent``'s hand cannot hold ``obj`` (wider than its gripper opens, heavier than
+    its payload: the arm model's limits), or None. The grasp itself is a constraint that
+    would hold anything, so this is where those limits count."""
+    model, spec = kitchen.mounts[agent].model, kitchen.specs[obj]
+    if spec.width > model.gripper_opening:
+        return (f"{agent}'s gripper opens {model.gripper_opening} m: {obj} is "
+                f"{spec.width} m wide")
+    if spec.mass > model.payload:
+        return f"{agent}'s payload is {model.payload} kg: {obj} weighs {spec.mass} kg"
+    return None
+
+
 def release(kitchen: Any, cid: int) -> None:
     """Open the gripper: remove the grasp; the item falls or rests where it is."""
     obj = next((o for o, c in kitchen.held.items() if c == cid), None)

@@ -19,7 +19,7 @@ import numpy as np
 from simulator import clearance, grip, ik, motion
 from simulator.motion import MotionError
 from simulator.robot_models import AgentMount
-from simulator.world import OBJECTS, Kitchen
+from simulator.world import Kitchen
 
 
 def destination(task: dict) -> str:
@@ -277,7 +277,7 @@ def handover_point(kitchen: Kitchen, obj: str, xyz: np.ndarray) -> np.ndarray:
     MotionError if no handover surface is under it or the item would stand against a
     surface raised above the table there (within RIM of it, e.g. the grocery box)."""
     at = surface_point_under(kitchen, obj, xyz, HANDOVER_SURFACES)
-    spec = OBJECTS[obj]
+    spec = kitchen.specs[obj]
     bottom = at[2] - spec.height / 2
     for s in kitchen.surfaces.values():
         x0, x1, y0, y1 = s.rect
@@ -302,7 +302,7 @@ def surface_point_under(kitchen: Kitchen, obj: str, xyz: np.ndarray,
                 best = s
     if best is None:
         raise MotionError(f"no surface under handover point {np.round(xyz, 3).tolist()}")
-    return np.array([xyz[0], xyz[1], best.z + OBJECTS[obj].height / 2 + 0.002])
+    return np.array([xyz[0], xyz[1], best.z + kitchen.specs[obj].height / 2 + 0.002])
 
 
 def reach_config(kitchen: Kitchen, agent: str, xyz: np.ndarray,

@@ -79,19 +79,20 @@ def surface_at(kitchen: Kitchen, location: str, position: Sequence[float] | None
 def slot_xyz(kitchen: Kitchen, obj: str, location: str,
              position: Sequence[float] | None = None) -> np.ndarray:
     """Centre of ``obj`` placed at ``location`` (resting on the surface there): its slot
-    there; at a place the kitchen has no slots for, ``position``'s x, y on the surface under
-    it (:func:`surface_at`)."""
+    there; at a place the kitchen has no slots for, or for an item without a slot there (a
+    user's object), ``position``'s x, y (the place's, as the problem gives it) on the
+    surface under the place (:func:`surface_at`)."""
     surf = kitchen.surfaces[surface_at(kitchen, location, position)]
-    if location not in SLOTS:  # a place of the problem's: surface_at had its position
+    if obj in SLOTS.get(location, {}):
+        x, y = SLOTS[location][obj]
+    elif position is not None:
         x, y = float(position[0]), float(position[1])
     else:
-        try:
-            x, y = SLOTS[location][obj]
-        except KeyError:
-            raise MotionError(f"no slot for {obj!r} at location {location!r}") from None
+        raise MotionError(f"no slot for {obj!r} at location {location!r}, and the problem "
+                          "gives no position for it")
     # let go 1.5 cm above a shelf (its front edge must not catch the item), 2 mm above the table
     lift = 0.015 if surf.name in SHELVES else 0.002
-    return np.array([x, y, surf.z + OBJECTS[obj].height / 2 + lift])
+    return np.array([x, y, surf.z + kitchen.specs[obj].height / 2 + lift])
 
 
 def approach_at(kitchen: Kitchen, xyz: np.ndarray) -> tuple[float, float, float]:
@@ -161,7 +162,7 @@ def clearance_z(kitchen: Kitchen, obj: str, a: np.ndarray, b: np.ndarray,
         t = float(np.clip(np.dot(o.xy - a2, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
         if np.linalg.norm(a2 + ab * t - o.xy) < margin:
             top = max(top, o.top)
-    return top + 0.02 + OBJECTS[obj].height / 2 if top > 0 else 0.0
+    return top + 0.02 + kitchen.specs[obj].height / 2 if top > 0 else 0.0
 
 
 TRANSIT_AXIS_TOL = 1.2   # rad: how far the hand may tilt between pick and place

@@ -7,7 +7,9 @@ moves that never happened. :func:`place` takes where each item is (object -> sur
 e.g. from a knowledge base) and puts every item that is not in the box at a free resting
 place on its surface: upright, at rest (teleported, zero velocity), then lets the scene
 settle for SETTLE_STEPS so that contact points (:meth:`Kitchen.surface_of`) say so before
-the first task runs. An item in (or on) the box stays where the kitchen built it.
+the first task runs. One of the six groceries in (or on) the box stays where the kitchen
+built it; an item the kitchen is built with beyond them (a user's object) starts aside, and
+is put on the box like on any other surface.
 
 Where on the surface, in this order (the first free spot wins):
 
@@ -46,7 +48,7 @@ from collections.abc import Collection, Mapping
 import pybullet as p
 
 from simulator import motion
-from simulator.world import OBJECTS, Kitchen
+from simulator.world import Kitchen
 
 SPOT_GAP = 0.01      # m kept between a placed item and anything else
 EDGE_GAP = 0.02      # m kept inside a surface's rectangle (shelves' walls stand at its edges)
@@ -117,7 +119,7 @@ def place(kitchen: Kitchen, start: Mapping[str, str],
 
 def _set_aside(kitchen: Kitchen, obj: str, index: int) -> None:
     x, y = ASIDE_XY
-    _put(kitchen, obj, (x + 0.3 * index, y, OBJECTS[obj].height / 2 + DROP))
+    _put(kitchen, obj, (x + 0.3 * index, y, kitchen.specs[obj].height / 2 + DROP))
 
 
 def _targets(kitchen: Kitchen, start: Mapping[str, str]) -> dict[str, tuple[str, str | None]]:
@@ -134,7 +136,7 @@ def _targets(kitchen: Kitchen, start: Mapping[str, str]) -> dict[str, tuple[str,
         if surface is None:
             raise PlacementError(f"{obj}: the kitchen has no surface {start[obj]!r} "
                                  f"(known: {', '.join(sorted(kitchen.surfaces))})")
-        if surface != IN_BOX:
+        if surface != IN_BOX or obj in kitchen.extra_objects:  # an added item is built aside
             out[obj] = (surface, start[obj] if start[obj] != surface else None)
     return out
 
@@ -169,23 +171,24 @@ def candidates(kitchen: Kitchen, obj: str, surface: str,
 def _free_spot(kitchen: Kitchen, obj: str, surface: str,
                location: str | None) -> tuple[float, float, float]:
     surf = kitchen.surfaces[surface]
-    z = surf.z + OBJECTS[obj].height / 2 + DROP
+    z = surf.z + kitchen.specs[obj].height / 2 + DROP
     for x, y in candidates(kitchen, obj, surface, location):
-        if _inside(surf.rect, obj, x, y) and _clear(kitchen, obj, (x, y, z), surface):
+        if _inside(kitchen, surf.rect, obj, x, y) and _clear(kitchen, obj, (x, y, z), surface):
             return x, y, z
     raise PlacementError(f"{obj}: no free spot on {surface!r}")
 
 
-def _half_extents(obj: str) -> tuple[float, float]:
+def _half_extents(kitchen: Kitchen, obj: str) -> tuple[float, float]:
     """Half the footprint along x and y, standing upright at heading 0 (as built)."""
-    spec = OBJECTS[obj]
+    spec = kitchen.specs[obj]
     if spec.shape == "cylinder":
         return spec.size[0], spec.size[0]
     return spec.size[0] / 2, spec.size[1] / 2
 
 
-def _inside(rect: tuple[float, float, float, float], obj: str, x: float, y: float) -> bool:
-    hx, hy = _half_extents(obj)
+def _inside(kitchen: Kitchen, rect: tuple[float, float, float, float], obj: str, x: float,
+            y: float) -> bool:
+    hx, hy = _half_extents(kitchen, obj)
     x0, x1, y0, y1 = rect
     return (x0 + EDGE_GAP + hx <= x <= x1 - EDGE_GAP - hx
             and y0 + EDGE_GAP + hy <= y <= y1 - EDGE_GAP - hy)

@@ -3,7 +3,9 @@
 Built once per :class:`Kitchen` from our own primitive boxes and generated URDFs: a table
 with an induction cooker zone and a sink with an automated tap, a left cupboard (lower and
 middle shelves), a right cupboard (middle shelf), a refrigerator whose door is a motorized
-revolute joint, a cabinet, the grocery box with the six items of Table 3, two depth cameras,
+revolute joint, a cabinet (furniture: :mod:`simulator.furniture`), the grocery box with the
+six items of Table 3 and any extra items it is built with (a user's objects:
+:mod:`simulator.objects`), two depth cameras,
 the three MICO arms and CAPDI (a wheeled base carrying an arm; the base is driven
 kinematically along its path, which is omni-wheel motion without wheel dynamics).
 
@@ -14,59 +16,18 @@ so runs are deterministic.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
 
-from simulator import grip, layout, urdf
+from simulator import furniture, grip, layout, urdf
+from simulator.furniture import DOOR_MAX_FORCE, DOOR_MAX_VELOCITY, DOOR_OPEN  # noqa: F401
+from simulator.objects import BOX_FLOOR, OBJECTS, START_XY, ObjectSpec
 from simulator.robot_models import AgentMount
 
 DT = 1.0 / 60.0   # s; stable for these masses (carried items are constrained) and fast
-
-
-@dataclass(frozen=True)
-class ObjectSpec:
-    """A grocery item: box (sx, sy, h) or cylinder (radius, h); mass in kg (Table 3 items)."""
-
-    shape: str
-    size: tuple[float, ...]
-    mass: float
-    rgba: tuple[float, float, float, float]
-
-    @property
-    def height(self) -> float:
-        return self.size[-1]
-
-    @property
-    def width(self) -> float:
-        """Smallest horizontal extent: what the two-finger gripper must span."""
-        return 2 * self.size[0] if self.shape == "cylinder" else min(self.size[:2])
-
-    @property
-    def radius(self) -> float:
-        """Horizontal bounding radius (about the vertical axis, any heading)."""
-        return self.size[0] if self.shape == "cylinder" else math.hypot(*self.size[:2]) / 2
-
-
-# Paper, section 5: sugar (green box), coffee (brown), tomato sauce can (red), pasta (blue),
-# milk carton (pale yellow), juice bottle (orange). Sizes/masses of common retail packs.
-OBJECTS: dict[str, ObjectSpec] = {
-    "sugar": ObjectSpec("box", (0.07, 0.11, 0.16), 1.0, (0.2, 0.7, 0.2, 1)),
-    "coffee": ObjectSpec("box", (0.09, 0.05, 0.13), 0.25, (0.45, 0.3, 0.15, 1)),
-    "tomato": ObjectSpec("cylinder", (0.037, 0.11), 0.40, (0.85, 0.1, 0.1, 1)),
-    "pasta": ObjectSpec("box", (0.05, 0.12, 0.19), 0.50, (0.2, 0.3, 0.85, 1)),
-    "milk": ObjectSpec("box", (0.07, 0.07, 0.20), 1.03, (0.95, 0.92, 0.6, 1)),
-    "juice": ObjectSpec("cylinder", (0.045, 0.22), 1.05, (1.0, 0.55, 0.05, 1)),
-}
-
-# Where each item starts in the grocery box (x, y): west part reachable by M0 only,
-# east part by M0 and M1 (the reach test checks that via box_west / box_east).
-BOX_FLOOR = 0.76
-START_XY = {
-    "sugar": (-0.94, 0.14), "pasta": (-0.86, 0.14), "milk": (-0.78, 0.12),
-    "coffee": (-0.68, 0.10), "juice": (-0.58, 0.10), "tomato": (-0.62, 0.18),
-}
 
 
 @dataclass(frozen=True)
@@ -100,20 +61,27 @@ CAMERAS = (
     Camera("cam_right", (1.3, -1.0, 2.0), (0.3, 0.3, 0.8)),
 )
 
-# Fridge: a flap door hinged along its top edge; positive angles lift it outwards.
-FRIDGE_X = (-0.2, 0.4)
-FRIDGE_FRONT = 0.72
-DOOR_OPEN = math.radians(95.0)
-DOOR_MAX_VELOCITY = 0.8     # rad/s
-DOOR_MAX_FORCE = 40.0       # N·m (the 4 kg flap needs ~13 N·m against gravity)
 CAPDI_BASE_SIZE = (0.30, 0.30)
+# Where extra items are built (on the floor, 1.2 m apart along y), far from every robot
+# and from where placement sets items aside (simulator.placement.ASIDE_XY)
+EXTRA_XY, EXTRA_STEP = (-6.0, -6.0), 1.2
 
 
 class Kitchen:
     """One pybullet world holding the whole kitchen; build once, :meth:`reset` to reuse."""
 
-    def __init__(self, scenario: str = "kitchen-sim1") -> None:
+    def __init__(self, scenario: str = "kitchen-sim1",
+                 extra_objects: Mapping[str, ObjectSpec] | None = None) -> None:
+        """``extra_objects``: items beyond the six groceries (name -> spec, e.g. a user's
+        object from the knowledge base: :func:`simulator.objects.spec_from_record`), built
+        after them, set aside on the floor out of every robot's reach until
+        :func:`simulator.placement.place` puts them where they are."""
+        clash = sorted(set(extra_objects or {}) & set(OBJECTS))
+        if clash:
+            raise ValueError(f"extra_objects: {clash} are items of the kitchen already")
         self.scenario = scenario
+        self.extra_objects: dict[str, ObjectSpec] = dict(extra_objects or {})
+        self.specs: dict[str, ObjectSpec] = {**OBJECTS, **self.extra_objects}
         self.mounts: dict[str, AgentMount] = {m.agent: m for m in layout.mounts_for(scenario)}
         self.cid = p.connect(p.DIRECT)
         p.setGravity(0, 0, -9.81, physicsClientId=self.cid)
@@ -125,9 +93,10 @@ class Kitchen:
         self.surfaces: dict[str, Surface] = {}
         self.surface_body: dict[str, int] = {}
         self.furniture: list[int] = []
-        self._build_furniture()
-        self._build_fridge()
-        self.objects: dict[str, int] = {n: self._build_object(n) for n in OBJECTS}
+        furniture.build_furniture(self)
+        furniture.build_fridge(self)
+        self.objects: dict[str, int] = {n: self._build_object(n, i - len(OBJECTS))
+                                        for i, n in enumerate(self.specs)}
         self.robots: dict[str, int] = {}
         self.tools: dict[str, int] = {}
         self._joints: dict[str, list[int]] = {}
@@ -175,67 +144,9 @@ class Kitchen:
         half = ((x[1] - x[0]) / 2, (y[1] - y[0]) / 2, (z[1] - z[0]) / 2)
         return self._box(half, ((x[0] + x[1]) / 2, (y[0] + y[1]) / 2, (z[0] + z[1]) / 2), **kw)
 
-    def _build_furniture(self) -> None:
-        top = layout.TABLE_TOP
-        self._panel((-1.05, 0.95), (-0.2, 0.4), (top - 0.03, top), surface="table")
-        for lx in (-1.0, 0.9):
-            for ly in (-0.15, 0.35):
-                self._panel((lx - 0.02, lx + 0.02), (ly - 0.02, ly + 0.02), (0.0, top - 0.03))
-        # Induction cooker zone and sink with its automated tap (state: self.tap_on).
-        self._panel((0.45, 0.75), (-0.15, 0.1), (top, top + 0.004), rgba=(0.1, 0.1, 0.1, 1))
-        self._panel((-0.05, 0.2), (-0.18, 0.0), (top, top + 0.004), rgba=(0.6, 0.65, 0.7, 1))
-        self._panel((0.06, 0.09), (-0.03, 0.0), (top, top + 0.25), rgba=(0.8, 0.8, 0.85, 1))
-        self.tap_on = False
-        # Left cupboard: lower and middle shelves; right cupboard: middle shelf. Wall cupboards
-        # (back at y = 0.8) above the worktop level, with a ceiling 30 cm or more above the top
-        # shelf (the pasta, 19 cm, stands upright under it with the hand's margin).
-        # The right one hangs higher (its middle shelf at 1.40 m), above CAPDI's arm's reach.
-        for name, (x0, x1), levels, ceiling in (
-                ("left_cupboard", (-1.35, -0.95), {"lower": 0.88, "middle": 1.18}, 1.6),
-                ("right_cupboard", (0.5, 0.9), {"middle": 1.40}, 1.72)):
-            bottom = min(levels.values()) - 0.03
-            for shelf, z in levels.items():
-                self._panel((x0, x1), (0.45, 0.8), (z - 0.02, z), surface=f"{name}_{shelf}")
-            self._panel((x0, x1), (0.8, 0.82), (bottom, ceiling))
-            self._panel((x0 - 0.02, x0), (0.45, 0.82), (bottom, ceiling))
-            self._panel((x1, x1 + 0.02), (0.45, 0.82), (bottom, ceiling))
-            self._panel((x0, x1), (0.45, 0.82), (ceiling - 0.02, ceiling))
-        self._panel((-1.5, -1.1), (0.45, 0.8), (0.0, 0.7), rgba=(0.55, 0.4, 0.3, 1))  # cabinet
-        # Grocery box: floor and four low walls.
-        bx, by, bh = (-1.0, -0.52), (0.04, 0.24), 0.10
-        self._panel(bx, by, (top, BOX_FLOOR), rgba=(0.7, 0.55, 0.35, 1), surface="box")
-        for wall in (((bx[0], bx[1]), (by[0] - 0.01, by[0])), ((bx[0], bx[1]), (by[1], by[1] + 0.01)),
-                     ((bx[0] - 0.01, bx[0]), by), ((bx[1], bx[1] + 0.01), by)):
-            self._panel(wall[0], wall[1], (top, top + bh), rgba=(0.7, 0.55, 0.35, 1))
-
-    def _build_fridge(self) -> None:
-        (x0, x1), y0, y1 = FRIDGE_X, FRIDGE_FRONT, 1.3
-        self._panel((x0, x1), (y0, y1), (0.0, 0.8), rgba=(0.9, 0.9, 0.92, 1))    # freezer
-        self._panel((x0, x1), (y0, y1), (0.91, 0.93), surface="fridge")         # shelf
-        self._panel((x0, x1), (y1 - 0.02, y1), (0.8, 1.5), rgba=(0.9, 0.9, 0.92, 1))
-        self._panel((x0, x0 + 0.02), (y0, y1), (0.8, 1.5), rgba=(0.9, 0.9, 0.92, 1))
-        self._panel((x1 - 0.02, x1), (y0, y1), (0.8, 1.5), rgba=(0.9, 0.9, 0.92, 1))
-        self._panel((x0, x1), (y0, y1), (1.48, 1.5), rgba=(0.9, 0.9, 0.92, 1))
-        # The door is an up-and-over flap hinged along its top edge (axis along x), so that
-        # opened it sits horizontal at 1.5 m, above every arm's working space.
-        w = x1 - x0
-        text = "\n".join([
-            '<?xml version="1.0"?>', '<robot name="fridge_door">',
-            urdf.box_link("hinge", (0.02, 0.02, 0.02), 0.1),
-            # a 1 cm gap to the shell so the closed door touches nothing
-            urdf.box_link("door", (w - 0.02, 0.03, 0.66), 4.0, xyz=(0.0, -0.025, -0.34),
-                          rgba=(0.85, 0.85, 0.9, 1)),
-            '<joint name="door_hinge" type="revolute"><parent link="hinge"/><child link="door"/>'
-            '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="-1 0 0"/>'
-            f'<limit lower="0" upper="{DOOR_OPEN + 0.1:.4f}" effort="{DOOR_MAX_FORCE}" '
-            f'velocity="{DOOR_MAX_VELOCITY}"/></joint>', '</robot>'])
-        self.door = p.loadURDF(urdf.write("fridge_door", text), ((x0 + x1) / 2, y0, 1.5),
-                               useFixedBase=True, physicsClientId=self.cid)
-        self.furniture.append(self.door)
-        self.set_door_target(0.0)
-
-    def _build_object(self, name: str) -> int:
-        spec = OBJECTS[name]
+    def _build_object(self, name: str, aside: int) -> int:
+        """The item's body, in the box (the six) or the ``aside``-th spot on the floor."""
+        spec = self.specs[name]
         if spec.shape == "box":
             half = tuple(s / 2 for s in spec.size)
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.cid)
@@ -247,9 +158,13 @@ class Kitchen:
                                          physicsClientId=self.cid)
             vis = p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=spec.rgba,
                                       physicsClientId=self.cid)
-        x, y = START_XY[name]
-        body = p.createMultiBody(spec.mass, col, vis, (x, y, BOX_FLOOR + spec.height / 2 + 1e-3),
-                                 physicsClientId=self.cid)
+        if name in START_XY:
+            x, y = START_XY[name]
+            z = BOX_FLOOR + spec.height / 2 + 1e-3
+        else:
+            (x, y), z = EXTRA_XY, spec.height / 2 + 1e-3
+            y += EXTRA_STEP * aside
+        body = p.createMultiBody(spec.mass, col, vis, (x, y, z), physicsClientId=self.cid)
         p.changeDynamics(body, -1, lateralFriction=0.8, spinningFriction=0.001,
                          rollingFriction=0.001,
                          activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
@@ -306,7 +221,7 @@ class Kitchen:
         same order (about 0.1 s) is bit-identical, so reset rebuilds. Nothing is removed
         body by body (``removeBody`` leaks)."""
         self.close()
-        self.__init__(self.scenario)
+        self.__init__(self.scenario, self.extra_objects)
 
     def close(self) -> None:
         if p.isConnected(self.cid):

@@ -163,17 +163,16 @@ async def test_a_recipe_to_a_place_added_through_rest_runs_in_physics(seeded_set
 
 @pytest.mark.anyio
 async def test_an_execution_the_kitchen_cannot_run_says_why(seeded_settings):
-    """A forced pybullet execution of an object the simulated kitchen does not have ends
-    failed with the reason (it said only "ExecutionError", the reason in the log's
-    traceback)."""
+    """A forced pybullet execution of an object the simulated kitchen does not have, and
+    cannot build (no depth: tests/test_sim_new_objects.py builds one that has), ends failed
+    with the reason (it said only "ExecutionError", the reason in the log's traceback)."""
     from server.app import create_app
 
     settings = seeded_settings.model_copy(update={"executor": "pybullet",
                                                   "execution_time_scale": 1000})
     async for client in _client(create_app(settings)):
         r = await client.post("/objects", headers=AUTH, json={
-            "id": "cup", "label": "cup", "mass": 0.2, "width": 0.08, "depth": 0.08,
-            "height": 0.1})
+            "id": "cup", "label": "cup", "mass": 0.2, "width": 0.08, "height": 0.1})
         assert r.status_code == 201, r.text
         r = await client.post("/state/events", headers=AUTH, json={
             "entity": "cup", "kind": "location", "value": "table"})

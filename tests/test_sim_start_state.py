@@ -262,7 +262,7 @@ def test_auto_simulates_from_the_known_state_or_replays(kb, monkeypatch, where, 
 
     called = []
 
-    async def simulate(runner, ex, start):
+    async def simulate(runner, ex, start, added):
         called.append(("pybullet", dict(start)))
 
     async def replay(runner, ex):

@@ -28,7 +28,7 @@ from server.deps import get_kb
 from server.errors import ApiError
 from server.execution_record import TERMINAL
 from server.knowledge import KnowledgeError, run_blocking
-from server.planning import problem_for_recipe
+from server.planning import problem_for_recipe, unholdable
 from server.recipe_state import (already_done, done_objects, offer_for_what_is_left,
                                  skip_done)
 from server.schemas.services import ServiceRequest, ServiceRequestCreate
@@ -114,6 +114,11 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
                                     bid_rule=bid_rule)
         except planner.ProblemError as exc:
             busy = {r: why for r, why in excluded.items() if r in busy_robots}
+            unheld = unholdable(problem)
+            if unheld and not busy:  # it said only "no robot has capability 'X@cup'"
+                raise ApiError(409, f"Service {service!r} cannot be planned: "
+                               f"{unheld[0]['msg']}.", kind="not-plannable",
+                               errors=unheld) from None
             if not busy:
                 raise
             raise ApiError(409, f"Service {service!r} cannot be planned while robots it needs "

@@ -31,7 +31,7 @@ from simulator.robot_models import kitchen_mounts
 from .agents import ITEMS
 from .grid import SuitabilityError
 from .handover import Segments, split_by_suitability
-from .phi import PlacedAgent, phi_from_configs
+from .phi import CarriedObject, PlacedAgent, phi_from_configs
 
 # The paper gives no value. 0.05 of Φ (~0.3 of one p_i) keeps only clear gains. In the two
 # full scenarios 0 gives the same handovers; where more agents are free (the tomato's branch
@@ -89,6 +89,15 @@ def _put_down(kitchen: Any, obj: str, xyz: np.ndarray) -> np.ndarray | None:
         return None
 
 
+def _added_item(kitchen: Any, name: Any) -> CarriedObject:
+    """An item the kitchen was built with beyond Table 3's (a user's object), or
+    SuitabilityError naming it."""
+    spec = getattr(kitchen, "specs", {}).get(name)
+    if spec is None:
+        raise SuitabilityError(f"task object: unknown item {name!r}; known: {sorted(ITEMS)}")
+    return CarriedObject(name, spec.mass, spec.width)
+
+
 def kitchen_handover_policy(scenario: str = "kitchen-sim1",
                             hysteresis: float = DEFAULT_HYSTERESIS):
     """``policy(task, waypoints, current_agent, free_agents, kitchen) -> segments`` for
@@ -107,8 +116,7 @@ def kitchen_handover_policy(scenario: str = "kitchen-sim1",
         if unknown:
             raise SuitabilityError(f"agents: {unknown} are not in scenario {scenario!r}")
         name = task.get("object") if isinstance(task, dict) else getattr(task, "object", None)
-        if name not in ITEMS:
-            raise SuitabilityError(f"task object: unknown item {name!r}; known: {sorted(ITEMS)}")
+        item = ITEMS.get(name) or _added_item(kitchen, name)
         full = np.asarray(waypoints, dtype=float)
         if len(names) == 1 or len(full) < 2:
             return [(current_agent, 0, len(full) - 1)]
@@ -124,7 +132,7 @@ def kitchen_handover_policy(scenario: str = "kitchen-sim1",
         # Each agent's motion starts where it is now (its arm and, for CAPDI, its base).
         starts = {a: (kitchen.arm_q(a), np.array([*kitchen.base_xyz[a], mounts[a].base_yaw]))
                   for a in names}
-        values = phi_from_configs(agents, configs, ITEMS[name], starts)
+        values = phi_from_configs(agents, configs, item, starts)
         reach: dict[tuple[str, int], bool] = {}
         ends = (at[0], at[-1])
         # items standing, and places where running tasks will put theirs
