@@ -61,6 +61,7 @@ TASK_FIELDS = {
     "predecessors": (None, "preds"),
 }
 _THING = OWL.Thing
+_CAPABILITY_ROOTS = (CASSIA.Information, CASSIA.Operation)
 
 
 def _kind(kind: str) -> dict:
@@ -127,12 +128,21 @@ def build(kb, kind: str, data: Mapping, pending: set = frozenset()) -> tuple[URI
         if not parents:
             raise KnowledgeError("a capability needs parents (e.g. ['Operation'])",
                                  term="parents")
-        for parent in parents if isinstance(parents, (list, tuple)) else ():
-            if isinstance(parent, str) and terms.is_subclass(kb, terms.cls(parent, "parents"),
-                                                             subject):
+        named = [p for p in parents if isinstance(p, str)] \
+            if isinstance(parents, (list, tuple)) else []
+        for parent in named:
+            if terms.is_subclass(kb, terms.cls(parent, "parents"), subject):
                 raise KnowledgeError(f"parents: {parent!r} is {ident!r} or one of its "
                                      "subcapabilities; the hierarchy cannot have a cycle",
                                      term="parents")
+        # The hierarchy has two roots (paper section 3): a capability is about information
+        # or about operating on the world, not both.
+        kinds = {terms.local(root): p for p in named for root in _CAPABILITY_ROOTS
+                 if terms.is_subclass(kb, terms.cls(p, "parents"), root)}
+        if len(kinds) > 1:
+            raise KnowledgeError(f"parents: {kinds['Information']!r} is an Information and "
+                                 f"{kinds['Operation']!r} an Operation capability; a "
+                                 "capability is under one of the two roots", term="parents")
     else:
         subject = terms.individual(terms.check_id(ident))
         klass = terms.cls(data.get("type") or terms.local(spec["root"]))

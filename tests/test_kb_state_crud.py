@@ -163,6 +163,22 @@ def test_crud_skill(kb):
     assert crud.list_(kb, "skill") == []
 
 
+def test_a_capability_is_under_one_of_the_two_roots(kb):
+    """Information or Operation (paper section 3), never both: mixed parents were taken."""
+    with pytest.raises(KnowledgeError, match="ObjectDetection.*Information.*Grasping.*Operation"
+                       ) as err:
+        crud.create(kb, "capability", {"id": "GraspSensing",
+                                       "parents": ["ObjectDetection", "Grasping"]})
+    assert err.value.term == "parents"
+    assert not crud.exists(kb, "capability", "GraspSensing")
+    crud.create(kb, "capability", {"id": "TactileSensing", "parents": ["ObjectDetection"]})
+    with pytest.raises(KnowledgeError, match="one of the two roots"):
+        crud.update(kb, "capability", "TactileSensing",
+                    {"parents": ["ObjectDetection", "Grasping"]})
+    assert crud.get(kb, "capability", "TactileSensing")["parents"] == ["ObjectDetection"]
+    crud.delete(kb, "capability", "TactileSensing")
+
+
 def test_crud_capability_and_recipe(kb):
     crud.create(kb, "capability", {"id": "Pouring", "parents": ["Manipulation"]})
     from ontology import queries
