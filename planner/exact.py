@@ -165,7 +165,8 @@ def _solve(solver, model) -> int:
         finally:
             done.set()
 
-    threading.Thread(target=solve, name="cp-sat", daemon=True).start()
+    search = threading.Thread(target=solve, name="cp-sat", daemon=True)
+    search.start()
     try:
         # An Event, not Thread.join: on Python 3.11 a join interrupted by Ctrl-C can mark the
         # thread stopped while it still runs, and the search would outlive the interpreter.
@@ -174,6 +175,7 @@ def _solve(solver, model) -> int:
     except KeyboardInterrupt:
         solver.StopSearch()
         done.wait()
+        search.join()  # the search has ended: only the thread's own exit is left
         raise
     if isinstance(answer[0], BaseException):
         raise answer[0]
