@@ -128,17 +128,17 @@ def build(kb, kind: str, data: Mapping, pending: set = frozenset()) -> tuple[URI
         if not parents:
             raise KnowledgeError("a capability needs parents (e.g. ['Operation'])",
                                  term="parents")
-        named = [p for p in parents if isinstance(p, str)] \
-            if isinstance(parents, (list, tuple)) else []
-        for parent in named:
-            if terms.is_subclass(kb, terms.cls(parent, "parents"), subject):
+        named = {p: terms.cls(p, "parents") for p in parents if isinstance(p, str)} \
+            if isinstance(parents, (list, tuple)) else {}
+        for parent, klass in named.items():
+            if terms.is_subclass(kb, klass, subject):
                 raise KnowledgeError(f"parents: {parent!r} is {ident!r} or one of its "
                                      "subcapabilities; the hierarchy cannot have a cycle",
                                      term="parents")
         # The hierarchy has two roots (paper section 3): a capability is about information
         # or about operating on the world, not both.
-        kinds = {terms.local(root): p for p in named for root in _CAPABILITY_ROOTS
-                 if terms.is_subclass(kb, terms.cls(p, "parents"), root)}
+        kinds = {terms.local(root): p for p, klass in named.items() for root in _CAPABILITY_ROOTS
+                 if terms.is_subclass(kb, klass, root)}
         if len(kinds) > 1:
             raise KnowledgeError(f"parents: {kinds['Information']!r} is an Information and "
                                  f"{kinds['Operation']!r} an Operation capability; a "

@@ -71,3 +71,16 @@ def seeded_settings(tmp_path, seeded_template) -> Settings:
     settings.data_dir.mkdir(parents=True)
     shutil.copy(seeded_template, settings.data_dir / KB_FILE)
     return settings
+
+
+async def add_service_recipe(client: httpx.AsyncClient, service: str, recipe: str,
+                             tasks: list[dict]) -> None:
+    """A new service (REST has no route for services: SPARQL Update) and a recipe realizing
+    it with ``tasks``."""
+    r = await client.post("/sparql", headers=AUTH, data={"update": (
+        "INSERT DATA { GRAPH <http://cassia.dev/graph/instances> { "
+        f"<http://cassia.dev/data#{service}> a <http://cassia.dev/ont#Service> }} }}")})
+    assert r.status_code == 204, r.text
+    r = await client.post("/recipes", headers=AUTH, json={
+        "id": recipe, "realizes": service, "tasks": tasks})
+    assert r.status_code == 201, r.text

@@ -13,8 +13,8 @@ import pytest
 import planner
 from server.sim_executor import simulable, start_state
 from simulator.executor import ExecutionError, execute, single_agent_policy
-from test_server_support import (AUTH, _client, anyio_backend, seeded_settings,  # noqa: F401
-                                 seeded_template)
+from test_server_support import (AUTH, _client, add_service_recipe,  # noqa: F401
+                                 anyio_backend, seeded_settings, seeded_template)
 
 SPOT = [-0.2, 0.1, 0.8]         # on the table, between M1's base and the box
 NOWHERE = [2.0, 2.0, 1.0]       # over no surface of the kitchen
@@ -127,15 +127,9 @@ async def test_a_recipe_to_a_place_added_through_rest_runs_in_physics(seeded_set
         r = await client.patch("/actors/M1", headers=AUTH,
                                json={"reaches": m1["reaches"] + ["table_spot"]})
         assert r.status_code == 200, r.text
-        r = await client.post("/sparql", headers=AUTH, data={"update": (
-            "INSERT DATA { GRAPH <http://cassia.dev/graph/instances> { "
-            "<http://cassia.dev/data#spot_service> a <http://cassia.dev/ont#Service> } }")})
-        assert r.status_code == 204, r.text
-        r = await client.post("/recipes", headers=AUTH, json={
-            "id": "coffee_to_spot", "realizes": "spot_service", "tasks": [
-                {"id": "a", "capability": "PickAndPlace", "action": "put", "object": "coffee",
-                 "surface": "table_spot", "location": "table_spot", "duration": 30}]})
-        assert r.status_code == 201, r.text
+        await add_service_recipe(client, "spot_service", "coffee_to_spot", [
+            {"id": "a", "capability": "PickAndPlace", "action": "put", "object": "coffee",
+             "surface": "table_spot", "location": "table_spot", "duration": 30}])
         r = await client.post("/services/spot_service/requests", headers=AUTH,
                               json={"method": "auction"})
         assert r.status_code == 201, r.text

@@ -14,8 +14,8 @@ from server.sim_executor import added_objects, simulable
 from simulator.executor import execute
 from simulator.objects import spec_from_record
 from simulator.world import Kitchen
-from test_server_support import (AUTH, _client, anyio_backend, seeded_settings,  # noqa: F401
-                                 seeded_template)
+from test_server_support import (AUTH, _client, add_service_recipe,  # noqa: F401
+                                 anyio_backend, seeded_settings, seeded_template)
 
 CUP = {"id": "cup", "label": "cup", "mass": 0.3, "width": 0.08, "depth": 0.08, "height": 0.1}
 
@@ -84,16 +84,10 @@ async def _post_cup_recipe(client, cup: dict) -> None:
     r = await client.post("/state/events", headers=AUTH, json={
         "entity": "cup", "kind": "location", "value": "table", "relation": "on"})
     assert r.status_code == 201, r.text
-    r = await client.post("/sparql", headers=AUTH, data={"update": (
-        "INSERT DATA { GRAPH <http://cassia.dev/graph/instances> { "
-        "<http://cassia.dev/data#cup_service> a <http://cassia.dev/ont#Service> } }")})
-    assert r.status_code == 204, r.text
-    r = await client.post("/recipes", headers=AUTH, json={
-        "id": "store_cup", "realizes": "cup_service", "tasks": [
-            {"id": "a", "capability": "PickAndPlace", "action": "store", "object": "cup",
-             "surface": "left_cupboard_middle", "location": "left_cupboard_middle",
-             "duration": 30}]})
-    assert r.status_code == 201, r.text
+    await add_service_recipe(client, "cup_service", "store_cup", [
+        {"id": "a", "capability": "PickAndPlace", "action": "store", "object": "cup",
+         "surface": "left_cupboard_middle", "location": "left_cupboard_middle",
+         "duration": 30}])
 
 
 async def _run(client) -> tuple[dict, list[dict]]:

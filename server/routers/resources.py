@@ -15,6 +15,7 @@ factory closes over, not their names.
 """
 
 import re
+from contextlib import nullcontext
 from typing import Any
 
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
@@ -151,13 +152,10 @@ def resource_router(kind: str, plural: str, create: type[BaseModel], update: typ
                                    "delete or change those first.", kind="conflict",
                                    errors=[{"loc": ["path", "id"], "msg": "in use"}])
                 crud.delete(kb, kind, id)
-        if runner is None:
-            await run_blocking(write)
-            return Response(status_code=204)
         # Under the admission lock: a request admitted between the check and the delete
         # would begin an execution that loses the record half-way.
-        async with runner.admission:
-            if execution := runner.needing(kind, id):
+        async with runner.admission if runner is not None else nullcontext():
+            if runner is not None and (execution := runner.needing(kind, id)):
                 # Deleting it under a running execution failed that execution half-way.
                 raise ApiError(409, f"The {kind} {id!r} is needed by running execution "
                                f"{execution}; cancel it or wait for its end.", kind="conflict",
