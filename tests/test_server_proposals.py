@@ -118,6 +118,32 @@ async def test_an_acceptance_cancelled_before_the_work_is_done_is_proposed_again
     assert (await proposals(kitchen))[RULE]["status"] == "declined"
 
 
+async def test_an_acceptance_lapses_by_its_own_request_alone(slow_kitchen):
+    """Another execution of the same service failing beside the accepted one (a second
+    recipe with other robots, say) leaves the acceptance standing while its own request
+    runs; it used to be judged by the service's latest execution, so it lapsed. Its own
+    execution cancelled, it lapses."""
+    from server.execution_record import Execution
+
+    kitchen = slow_kitchen
+    r = await kitchen.post(f"/services/proposals/{RULE}/accept", headers=AUTH)
+    assert r.status_code == 201, r.text
+    mine = r.json()
+    assert mine["proposal"] == RULE
+    assert (await kitchen.get(f"/requests/{mine['id']}")).json()["proposal"] == RULE
+    runner = kitchen._transport.app.state.executions
+    runner.executions["beside"] = Execution(id="beside", request="beside",
+                                            recipe=mine["recipe"], schedule={}, problem={},
+                                            status="failed")
+    assert (await proposals(kitchen))[RULE]["status"] == "accepted"
+    await kitchen.post(f"/executions/{mine['execution']}/cancel", headers=AUTH)
+    with anyio.fail_after(60):  # a bound, not a measure
+        while (await kitchen.get(f"/executions/{mine['execution']}")).json()["status"] \
+                == "running":
+            await anyio.sleep(0.01)
+    assert (await proposals(kitchen))[RULE]["status"] == "proposed"
+
+
 async def test_no_proposal_while_the_service_already_runs(slow_kitchen):
     kitchen = slow_kitchen
     assert (await proposals(kitchen))[RULE]["status"] == "proposed"

@@ -84,10 +84,12 @@ def _refuse_nothing_to_do(recipe: str, tasks: list[dict], objects: dict[str, dic
 
 
 async def start_request(app: Any, kb: Any, service: str, options: ServiceRequestCreate,
-                        kept_with: Sequence[tuple[str, str, dict]] = ()) -> dict:
+                        kept_with: Sequence[tuple[str, str, dict]] = (),
+                        proposal: str | None = None) -> dict:
     """Plan ``service`` under the current state and start its execution; the request record.
     ``kept_with``: other ``(kind, id, doc)`` records saved in the request's transaction (the
-    answer to the proposal that asked for it). Raises :class:`ApiError` (404 unknown
+    answer to the proposal that asked for it); ``proposal``: that proposal's id, kept in the
+    record (its acceptance lapses by this request's execution alone). Raises :class:`ApiError` (404 unknown
     service, 409 not offered or busy, 422 bad option)."""
     method = options.method or planner.DEFAULT_METHOD
     bid_rule = options.bid_rule or planner.DEFAULT_BID_RULE
@@ -146,6 +148,8 @@ async def start_request(app: Any, kb: Any, service: str, options: ServiceRequest
         # between leaves a request whose execution never began (shown "interrupted"), not
         # an execution without its request.
         record.update(status="executing", execution=uuid.uuid4().hex)
+        if proposal is not None:
+            record["proposal"] = proposal
         app.state.requests[record["id"]] = record
         app.state.records.put_many([("request", record["id"], record), *kept_with])
         runner.begin(record, execution_id=record["execution"])

@@ -67,6 +67,25 @@ def _with_commitments(offer: dict, tasks: list[dict], robots: dict[str, str],
             "ready": offer["possible"] and free and not in_use and not done}
 
 
+def _acceptance_lapsed(app: Any, rule: proactive.ContextRule,
+                       service_of: dict[str, str]) -> bool:
+    """Whether the execution of the request that accepting ``rule``'s proposal made was
+    cancelled or failed: the context is still there (the box still on the table), so the
+    work is proposed again. It used to stay "accepted", and the work was never proposed
+    again. One cut by a restart keeps it (its request is kept; accepting again made a second
+    one). Only the proposal's own request counts: another request for the same service that
+    failed beside it used to make the proposal lapse while its own execution ran."""
+    executions = app.state.executions.executions
+    mine = [r for r in app.state.requests.values() if r.get("proposal") == rule.id]
+    if mine:
+        execution = executions.get(mine[-1].get("execution", ""))
+    else:  # an acceptance kept before requests named their proposal: the service's latest
+        ours = [ex for ex in list(executions.values())
+                if service_of.get(ex.recipe) == rule.service]
+        execution = ours[-1] if ours else None
+    return execution is not None and execution.status in ("cancelled", "failed")
+
+
 async def _proposals(request: Request, kb: Any) -> list[dict]:
     answers = request.app.state.proposal_answers
     answered = set(answers)
@@ -77,15 +96,9 @@ async def _proposals(request: Request, kb: Any) -> list[dict]:
         offers = [o for o in _offers_now(request, kb) if o["recipe"] in service_of]
         offered = {service_of[o["recipe"]] for o in offers if o["possible"]}
         ready = {service_of[o["recipe"]] for o in offers if o["ready"]}
-        # An acceptance lapses when the service's latest execution was cancelled or failed
-        # with the context still there (the box still on the table): it is proposed again.
-        # It used to stay "accepted", and the work was never proposed again. One cut by a
-        # restart keeps it (its request is kept; accepting again made a second one).
-        latest = {service_of.get(ex.recipe): ex.status
-                  for ex in list(request.app.state.executions.executions.values())}
         for rule in proactive.RULES:
-            if answers.get(rule.id) == "accepted" and \
-                    latest.get(rule.service) in ("cancelled", "failed"):
+            if answers.get(rule.id) == "accepted" and _acceptance_lapsed(request.app, rule,
+                                                                          service_of):
                 answers.pop(rule.id)
         found = proactive.proposals(kb_state.state(kb), offered, answers)
         # Nothing is newly proposed that a request could not start now: while a running
@@ -132,7 +145,8 @@ async def accept_proposal(request: Request, response: Response, id: str = Path()
         # request but lose the answer, and the proposal, offered again, made a second request.
         record = await start_request(request.app, kb, proposal["service"],
                                      ServiceRequestCreate(),
-                                     kept_with=[_answer_record(id, "accepted")])
+                                     kept_with=[_answer_record(id, "accepted")],
+                                     proposal=id)
         request.app.state.proposal_answers[id] = "accepted"
     response.headers["Location"] = f"/requests/{record['id']}"
     return record

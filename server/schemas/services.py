@@ -53,6 +53,9 @@ class ServiceRequest(BaseModel):
         "Recipe tasks left out of the problem because their object is already where the "
         "recipe would leave it: task -> why ('sugar is already on left_cupboard_lower')."))
     problem: dict = Field(description="The planner problem (its JSON format).")
+    proposal: str | None = Field(None, description=(
+        "The proactive offer whose acceptance made this request (see /services/proposals), "
+        "if any."))
     schedule: dict = Field(description="The planner's schedule (with its STN).")
 
 
