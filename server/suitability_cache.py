@@ -3,9 +3,12 @@
 A *map set* is what :func:`simulator.suitability.phi.phi_map` computes for one scenario, one
 carried object and one resolution: Φ and p1..p6 of every agent over the kitchen's voxel grid
 (one set, not one map per agent, because p2 and p5 compare the agents with each other — paper
-Table 1). Sets are keyed by (scenario, object, resolution, code version); the code version is a
-hash of the sources and the scenario file that determine the values, so a changed model is
-rebuilt rather than served stale.
+Table 1). Sets are keyed by (scenario, object, resolution, the object's facts, code version).
+The code version is a hash of the sources and the scenario file that determine the values
+(the six groceries' masses and sizes among them), so a changed model is rebuilt rather than
+served stale. An object a user added to the knowledge base carries its mass and width in the
+key: changing them there asks for another set, and the set of the old facts is dropped (one
+set per scenario, object and resolution on disk).
 
 Building policy (documented for the routes): the first request for a set starts its build in
 a process of its own (:func:`in_process`) and is answered ``202`` with ``Retry-After`` and
@@ -21,11 +24,13 @@ from __future__ import annotations
 
 import asyncio
 import hashlib
+import json
 import logging
 import multiprocessing
 import os
+import zipfile
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,9 +53,12 @@ BUILD_POLL_S = 0.2  # how often a build's progress is read from its process
 
 _ROOT = Path(__file__).resolve().parents[1]
 # Everything a map's values depend on; a change to any of these changes the code version.
+# objects.py: the groceries' masses, sizes and places in the box; furniture.py and urdf.py:
+# the furniture the static occupancy is made of.
 _VERSION_SOURCES = (*sorted((_ROOT / "simulator" / "suitability").glob("*.py")),
                     _ROOT / "simulator" / "robot_models.py", _ROOT / "simulator" / "layout.py",
-                    _ROOT / "simulator" / "world.py",
+                    _ROOT / "simulator" / "world.py", _ROOT / "simulator" / "objects.py",
+                    _ROOT / "simulator" / "furniture.py", _ROOT / "simulator" / "urdf.py",
                     _ROOT / "planner" / "scenarios" / "kitchen.json",
                     Path(__file__))
 
@@ -64,14 +72,42 @@ def code_version() -> str:
     return h.hexdigest()[:12]
 
 
+def _digest(value: object, n: int) -> str:
+    return hashlib.sha256(repr(value).encode()).hexdigest()[:n]
+
+
 @dataclass(frozen=True)
 class MapKey:
+    """What a map set's values depend on besides the code version. ``mass`` (kg) and
+    ``width`` (m, the grasp span) are an object's facts from the knowledge base (p1, p4,
+    p6); both None for one of the kitchen's own six items, whose facts are in the code."""
+
     scenario: str
     object: str
     resolution: float
+    mass: float | None = None
+    width: float | None = None
+
+    def __post_init__(self) -> None:
+        if (self.mass is None) != (self.width is None):
+            raise ValueError("MapKey: give both mass and width, or neither")
+
+    @property
+    def slot(self) -> tuple[str, str, float]:
+        """Sets of one slot differ only in the object's facts: only the newest is kept."""
+        return self.scenario, self.object, self.resolution
+
+    def _slot_name(self) -> str:
+        # Hashes, not the names: object ids may be 200 characters and contain dashes. The
+        # key itself is stored in the file (see :func:`stored_key`).
+        return _digest((self.scenario, self.object, f"{self.resolution:.3f}"), 16)
 
     def filename(self, version: str) -> str:
-        return f"{self.scenario}-{self.object}-{self.resolution:.3f}-{version}.npz"
+        return f"{self._slot_name()}-{_digest((self.mass, self.width), 8)}-{version}.npz"
+
+    def slot_glob(self) -> str:
+        """A glob matching the files of this slot, any facts, any code version."""
+        return f"{self._slot_name()}-*.npz"
 
 
 @dataclass(frozen=True)
@@ -120,11 +156,12 @@ def build_map_set(key: MapKey, on_stage: Callable[[int], None] = lambda i: None)
     from simulator.suitability.agents import carried_object, kitchen_agents
     from simulator.suitability.grid import VoxelGrid
     from simulator.suitability.occupancy import kitchen_occupancy
-    from simulator.suitability.phi import phi_map
+    from simulator.suitability.phi import CarriedObject, phi_map
     from simulator.suitability.service import object_origin
     from simulator.world import Kitchen
 
-    obj = carried_object(key.object)
+    obj = (carried_object(key.object) if key.mass is None
+           else CarriedObject(key.object, key.mass, key.width))
     origin = object_origin(key.object, key.scenario)
     on_stage(0)
     agents = kitchen_agents(key.scenario, key.resolution, progress=False)
@@ -150,19 +187,33 @@ def save(path: Path, maps: MapSet) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(tmp, "wb") as f:
-        np.savez_compressed(f, lower=np.asarray(maps.lower), resolution=maps.resolution,
+        np.savez_compressed(f, key=np.asarray(json.dumps(asdict(maps.key))),
+                            lower=np.asarray(maps.lower), resolution=maps.resolution,
                             shape=np.asarray(maps.shape), origin=np.asarray(maps.origin),
                             occupancy=maps.occupancy, agents=np.asarray(list(maps.layers)),
                             **arrays)
     os.replace(tmp, path)  # atomic: readers see the old file or the whole new one
-    # Sets of the same key from other code versions are stale: drop them.
-    for old in path.parent.glob(maps.key.filename("*")):
+    # Sets of the same slot from other code versions, or of the object's former facts, are
+    # stale: drop them.
+    for old in path.parent.glob(maps.key.slot_glob()):
         if old != path:
             old.unlink(missing_ok=True)
 
 
+# What reading a stored set can raise when its file is damaged, truncated (a crash of the
+# machine before the disk had it), of an old layout or not an npz at all: it is rebuilt.
+UNREADABLE = (OSError, EOFError, KeyError, ValueError, TypeError, zipfile.BadZipFile)
+
+
+def stored_key(data: Any) -> MapKey:
+    """The key a loaded ``.npz`` was saved under (json: floats round-trip exactly)."""
+    return MapKey(**json.loads(str(data["key"])))
+
+
 def load(path: Path, key: MapKey) -> MapSet:
     with np.load(path) as data:
+        if stored_key(data) != key:  # a hash collision, or a file copied under another name
+            raise ValueError(f"{path.name} holds the set of {stored_key(data)}, not {key}")
         agents = [str(a) for a in data["agents"]]
         layers = {a: {name: data[f"{a}/{name}"] for name in LAYERS} for a in agents}
         return MapSet(key, tuple(float(v) for v in data["lower"]), float(data["resolution"]),
@@ -253,14 +304,15 @@ class SuitabilityMaps:
         return self.directory / key.filename(self.version)
 
     def on_disk(self) -> list[MapKey]:
-        """Keys of this code version stored in the directory."""
+        """Keys of this code version stored in the directory (read from the files: O(files)
+        small reads; unreadable files are left out, as :meth:`get` rebuilds them)."""
         keys = []
         for p in sorted(self.directory.glob(f"*-{self.version}.npz")):
-            stem = p.name[: -len(f"-{self.version}.npz")]
-            scenario_object, _, res = stem.rpartition("-")
-            # Scenario names contain dashes ("kitchen-sim1"); object names do not.
-            scenario, _, obj = scenario_object.rpartition("-")
-            keys.append(MapKey(scenario, obj, round(float(res), 3)))
+            try:
+                with np.load(p) as data:
+                    keys.append(stored_key(data))
+            except UNREADABLE as exc:
+                log.warning("ignoring unreadable suitability file %s: %s", p, exc)
         return keys
 
     async def get(self, key: MapKey, wait_s: float = 0.0) -> MapSet | Build:
@@ -280,6 +332,8 @@ class SuitabilityMaps:
             return build
         self.builds.pop(key, None)
         maps = build.task.result()  # re-raises the build's error
+        for old in [k for k in self.ready if k.slot == key.slot]:  # the object's former facts
+            del self.ready[old]
         self.ready[key] = maps
         while len(self.ready) > MAX_IN_MEMORY:  # the oldest first (dicts keep insertion order)
             del self.ready[next(iter(self.ready))]
@@ -296,7 +350,7 @@ class SuitabilityMaps:
         if path.exists():
             try:
                 return await anyio.to_thread.run_sync(load, path, key)
-            except (OSError, KeyError, ValueError) as exc:  # corrupt or old layout: rebuild
+            except UNREADABLE as exc:  # damaged or of an old layout: rebuilt
                 log.warning("ignoring unreadable suitability file %s: %s", path, exc)
         async with self._limiter:
             self.builds_started += 1
@@ -305,4 +359,6 @@ class SuitabilityMaps:
                 build.stage = i
 
             await in_process(self.build, key, path, on_stage)
-        return await anyio.to_thread.run_sync(load, path, key)
+            # Still under the limiter: the next build of this slot (other facts) deletes this
+            # file when it saves.
+            return await anyio.to_thread.run_sync(load, path, key)

@@ -1,22 +1,30 @@
 """``/suitability``: the agents' spatial suitability maps Φ (paper section 4.3, Eq. 1, Table 1)
 for the service's kitchen scenario, per carried object and resolution.
 
+The carried object is one of the kitchen's six groceries (their masses and sizes are the
+simulator's, the ones its runs are calibrated on) or an object of the knowledge base with a
+mass, width, depth and height (``POST /objects``): its mass (p1, p6) and width (p4) are read
+from the knowledge base on every request and are part of the map set's key, so changing them
+gives new maps. Such an object's trajectories start in the grocery box
+(:data:`simulator.suitability.service.ARRIVAL`), as no task of the scenario carries it.
+
 Maps are built on first use (:mod:`server.suitability_cache`). While a map set is building,
 every route needing it answers ``202 Accepted`` with ``Retry-After`` and the build's progress
 (:class:`~server.schemas.suitability.Building`); ``wait=S`` (at most 60 s) holds the request
 until the set is ready or S seconds have passed. Parameters are checked before any build
-starts: an unknown agent or object, a point or height off the grid, or a resolution outside
+starts: an unknown agent or object, an object the knowledge base lacks a fact of ("'cup' has no
+mass in the knowledge base"), a point or height off the grid, or a resolution outside
 0.02..0.05 m is a 422 problem naming the field.
 """
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.responses import JSONResponse
 
-from server.deps import get_settings
+from server.deps import get_kb, get_settings
 from server.errors import ApiError
 from server.knowledge import run_blocking
 from server.schemas.suitability import (AgentSummary, Building, BuiltMap, Grid, PlotBox,
@@ -30,7 +38,9 @@ from server.suitability_png import BOX, HEIGHT, WIDTH, slice_png
 router = APIRouter(prefix="/suitability", tags=["suitability"])
 
 ObjectQ = Query(DEFAULT_OBJECT,
-                description="The carried object (an item some task of the scenario carries).")
+                description="The carried object: an item some task of the scenario carries, or "
+                            "an object of the knowledge base with a mass, width, depth and "
+                            "height.")
 ResolutionQ = Query(DEFAULT_RESOLUTION, ge=MIN_RESOLUTION, le=MAX_RESOLUTION,
                     description="Voxel side (m).")
 WaitQ = Query(0.0, ge=0, le=60, description="Seconds to wait for a map set still building.")
@@ -59,9 +69,37 @@ def _agents(scenario: str) -> list[str]:
 def _objects() -> list[str]:
     """Items some task of the kitchen carries (a map's trajectory starts at its first pick)."""
     from simulator.layout import scenario_data
-    from simulator.suitability.agents import ITEMS
+    from simulator.objects import OBJECTS
 
-    return sorted({t["object"] for t in scenario_data()["tasks"]} & set(ITEMS))
+    return sorted({t["object"] for t in scenario_data()["tasks"]} & set(OBJECTS))
+
+
+def _record_now(kb: Any, name: str) -> dict | None:
+    """The knowledge base's record of object ``name``, None if it has none (blocking)."""
+    from ontology import crud
+    from server.knowledge import KnowledgeError
+
+    try:
+        return crud.get(kb, "object", name) if crud.exists(kb, "object", name) else None
+    except KnowledgeError:  # not even a well-formed id: nothing can have it
+        return None
+
+
+def _added_objects_now(kb: Any, kitchen: list[str]) -> list[str]:
+    """Objects of the knowledge base beyond the kitchen's items that a map can be built for
+    (every fact :func:`simulator.objects.spec_from_record` needs; blocking)."""
+    from ontology import crud
+    from simulator.objects import spec_from_record
+
+    names = []
+    for record in crud.list_(kb, "object"):
+        try:
+            spec_from_record(record)
+        except ValueError:
+            continue
+        if record["id"] not in kitchen:
+            names.append(record["id"])
+    return names
 
 
 def _grid(resolution: float) -> Grid:
@@ -72,10 +110,22 @@ def _grid(resolution: float) -> Grid:
                 shape=g.shape)
 
 
-def _key(settings: Settings, object: str, resolution: float) -> MapKey:
-    if object not in _objects():
-        raise _invalid("object", f"object: unknown item {object!r}; known: {_objects()}")
-    return MapKey(settings.simulator_scenario, object, round(resolution, 3))
+async def _key(settings: Settings, kb: Any, object: str, resolution: float) -> MapKey:
+    """The map set's key; for an object of the knowledge base with its facts there now."""
+    scenario, kitchen = settings.simulator_scenario, _objects()
+    if object in kitchen:
+        return MapKey(scenario, object, round(resolution, 3))
+    from simulator.objects import spec_from_record
+
+    record = await run_blocking(_record_now, kb, object)
+    if record is None:
+        raise _invalid("object", f"object: unknown item {object!r}: neither one of the "
+                                 f"kitchen's {kitchen} nor an object of the knowledge base")
+    try:
+        spec = spec_from_record(record)  # the same facts, and checks, as the simulated kitchen
+    except ValueError as exc:
+        raise _invalid("object", f"object: {exc}") from None
+    return MapKey(scenario, object, round(resolution, 3), mass=spec.mass, width=spec.width)
 
 
 def _check_agent(settings: Settings, agent: str) -> None:
@@ -104,7 +154,7 @@ async def _map_set(maps: SuitabilityMaps, key: MapKey, wait: float) -> MapSet | 
 
 @router.get("", response_model=SuitabilityIndex, summary="Agents, objects, grid and built maps")
 async def index(resolution: float = ResolutionQ, settings: Settings = Depends(get_settings),
-                maps: SuitabilityMaps = Depends(get_maps)) -> dict:
+                maps: SuitabilityMaps = Depends(get_maps), kb: Any = Depends(get_kb)) -> dict:
     built = [BuiltMap(object=k.object, resolution=k.resolution, status="ready")
              for k in maps.ready if k.scenario == settings.simulator_scenario]
     built += [BuiltMap(object=k.object, resolution=k.resolution, status="building")
@@ -113,8 +163,10 @@ async def index(resolution: float = ResolutionQ, settings: Settings = Depends(ge
     on_disk = await run_blocking(maps.on_disk)
     built += [BuiltMap(object=k.object, resolution=k.resolution, status="stored") for k in on_disk
               if k.scenario == settings.simulator_scenario and (k.object, k.resolution) not in seen]
+    kitchen = _objects()
+    added = await run_blocking(_added_objects_now, kb, kitchen)
     return {"scenario": settings.simulator_scenario, "agents": _agents(settings.simulator_scenario),
-            "objects": _objects(),
+            "objects": kitchen + added,
             "resolutions": Resolutions(min=MIN_RESOLUTION, max=MAX_RESOLUTION,
                                        default=DEFAULT_RESOLUTION),
             "grid": _grid(resolution), "plot": PlotBox(width=WIDTH, height=HEIGHT, box=BOX),
@@ -126,8 +178,8 @@ async def index(resolution: float = ResolutionQ, settings: Settings = Depends(ge
 async def point(x: float, y: float, z: float, object: str = ObjectQ,
                 resolution: float = ResolutionQ, wait: float = WaitQ,
                 settings: Settings = Depends(get_settings),
-                maps: SuitabilityMaps = Depends(get_maps)):
-    key = _key(settings, object, resolution)
+                maps: SuitabilityMaps = Depends(get_maps), kb: Any = Depends(get_kb)):
+    key = await _key(settings, kb, object, resolution)
     _check_inside(_grid(key.resolution), x=x, y=y, z=z)
     got = await _map_set(maps, key, wait)
     if isinstance(got, Response):
@@ -145,9 +197,9 @@ async def point(x: float, y: float, z: float, object: str = ObjectQ,
             summary="One agent's map: largest Φ and where, reachable voxels, mean p1..p6")
 async def summary(agent: str, object: str = ObjectQ, resolution: float = ResolutionQ,
                   wait: float = WaitQ, settings: Settings = Depends(get_settings),
-                  maps: SuitabilityMaps = Depends(get_maps)):
+                  maps: SuitabilityMaps = Depends(get_maps), kb: Any = Depends(get_kb)):
     _check_agent(settings, agent)
-    key = _key(settings, object, resolution)
+    key = await _key(settings, kb, object, resolution)
     got = await _map_set(maps, key, wait)
     if isinstance(got, Response):
         return got
@@ -166,9 +218,9 @@ async def summary(agent: str, object: str = ObjectQ, resolution: float = Resolut
 async def slice_(agent: str, z: float, object: str = ObjectQ, resolution: float = ResolutionQ,
                  format: Literal["png", "json"] = "png", wait: float = WaitQ,
                  settings: Settings = Depends(get_settings),
-                 maps: SuitabilityMaps = Depends(get_maps)):
+                 maps: SuitabilityMaps = Depends(get_maps), kb: Any = Depends(get_kb)):
     _check_agent(settings, agent)
-    key = _key(settings, object, resolution)
+    key = await _key(settings, kb, object, resolution)
     grid = _grid(key.resolution)
     _check_inside(grid, z=z)
     got = await _map_set(maps, key, wait)

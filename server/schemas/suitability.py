@@ -40,7 +40,9 @@ class BuiltMap(BaseModel):
 class SuitabilityIndex(BaseModel):
     scenario: str
     agents: list[str]
-    objects: list[str]
+    objects: list[str] = Field(
+        description="What a map can be built for: the kitchen's items some task carries, then "
+                    "the knowledge base's objects with a mass, width, depth and height.")
     resolutions: Resolutions
     grid: Grid
     plot: PlotBox
@@ -64,7 +66,8 @@ class AgentSummary(BaseModel):
     agent: str
     object: str
     resolution: float
-    origin: Vec3 = Field(description="Trajectory origin: where the object's first task picks it.")
+    origin: Vec3 = Field(description="Trajectory origin: where the object's first task picks it "
+                                     "(an object no task carries: the grocery box, box_east).")
     max_phi: float
     argmax: Vec3 | None = Field(
         description="Centre of a voxel with the largest Φ (None if nothing is reached).")

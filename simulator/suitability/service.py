@@ -16,15 +16,22 @@ from .occupancy import kitchen_occupancy
 from .phi import phi_map
 from .render import render_slices
 
-__all__ = ["DEFAULT_HYSTERESIS", "kitchen_handover_policy", "object_origin", "write_suitability"]
+__all__ = ["ARRIVAL", "DEFAULT_HYSTERESIS", "kitchen_handover_policy", "object_origin",
+           "write_suitability"]
+
+
+# Where an object no task of the scenario carries (one a user added) starts its maps'
+# trajectories: the grocery box, where deliveries arrive, in the part both M0 and M1 reach.
+ARRIVAL = "box_east"
 
 
 def object_origin(obj: str, scenario: str = "kitchen-sim1") -> np.ndarray:
-    """Where the object's first task in the scenario picks it (the maps' trajectory origin)."""
+    """The maps' trajectory origin: where the object's first task in the scenario picks it,
+    or :data:`ARRIVAL` for an object no task carries."""
     for task in scenario_data()["tasks"]:
         if task["object"] == obj:
             return np.asarray(locations()[task["location"]], dtype=float)
-    raise SuitabilityError(f"object: no task carries {obj!r}")
+    return np.asarray(locations()[ARRIVAL], dtype=float)
 
 
 def write_suitability(out_dir: str | Path, scenario: str = "kitchen-sim1", resolution: float = 0.05,
