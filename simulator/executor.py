@@ -29,6 +29,7 @@ import numpy as np
 
 from planner import Problem
 from simulator import grip, motion, placement
+from simulator.declared_reach import undeclared_segment
 from simulator.manipulation import (destination, handover_point, pick_and_place,
                                     planned_waypoints, unreachable_segment)
 from simulator.motion import MotionError
@@ -182,7 +183,9 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         segments = policy(t, wps, agent, free_agents(task_id, agent), kitchen)
         _check_segments(segments, len(wps), task_id)
         problem_ = ("" if segments == [(agent, 0, len(wps) - 1)]
-                    else unreachable_segment(kitchen, obj, segments, wps, place))
+                    else undeclared_segment(segments, agent, t["location"], dest,
+                                            {r: robots[r].reach for r in robots})
+                    or unreachable_segment(kitchen, obj, segments, wps, place))
         if problem_:
             # a split the agents cannot carry out: the assigned agent does the whole task
             rec.notes.append(f"handover rejected: {problem_}")

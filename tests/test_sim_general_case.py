@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 import planner
+from planner.scenario import scenario_dict
 from server.sim_executor import simulable, start_state
 from simulator.executor import ExecutionError, execute, single_agent_policy
+from simulator.suitability.kitchen_policy import kitchen_handover_policy
 from test_server_support import (AUTH, _client, add_service_recipe,  # noqa: F401
                                  anyio_backend, seeded_settings, seeded_template)
 
@@ -153,3 +155,33 @@ async def test_a_recipe_to_a_place_added_through_rest_runs_in_physics(seeded_set
         r = await client.post("/services/spot_service/requests", headers=AUTH,
                               json={"method": "auction"})
         assert r.status_code == 409 and r.json()["type"].endswith("nothing-to-do"), r.text
+
+
+
+@pytest.mark.parametrize("narrowed, why", [
+    (None, ""),
+    (("CAPDI", "table_left"), "CAPDI does not reach 'table_left' (the problem's reach), "
+                              "where the task ends"),
+    (("M0", "box_east"), "M0 does not reach 'box_east' (the problem's reach), where the task "
+                         "begins")])
+def test_a_split_keeps_to_the_reach_the_problem_declares(narrowed, why):
+    """Unpacking the tomato alone, M0 takes it from the box for M1 and hands it to CAPDI,
+    which puts it on table_left: their arms can. A problem (the knowledge base) that takes
+    table_left out of CAPDI's reach, or box_east out of M0's, used to get the same split:
+    handovers followed the physics only. Now the assigned M1 does it all, saying why."""
+    data = scenario_dict("kitchen-sim1")
+    data["tasks"] = [{**t, "predecessors": []} for t in data["tasks"] if t["id"] == "4"]
+    if narrowed:
+        robot, place = narrowed
+        for r in data["robots"]:
+            if r["id"] == robot:
+                r["reach"] = [p for p in r["reach"] if p != place]
+    schedule = {"assignments": [{"task": "4", "robot": "M1", "start": 0.0, "finish": 30.0}]}
+    result = execute(schedule, planner.Problem.from_dict(data),
+                     handover_policy=kitchen_handover_policy("kitchen-sim1"))
+    record = result.records["4"]
+    assert record.ok and record.final_surface == "table", record.error
+    if narrowed is None:
+        assert record.agents == ["M0", "CAPDI"] and record.notes == []
+    else:
+        assert record.agents == ["M1"] and record.notes == [f"handover rejected: {why}"]
