@@ -1,21 +1,26 @@
-"""``cassia actors``: list the actors and their capabilities; ``actors offline ID`` /
-``actors online ID`` record an availability change (the services offered change at once)."""
+"""``cassia actors``: list the actors and their capabilities; ``actors show ID``: one actor's
+facts, each quantity with its unit from the ontology; ``actors offline ID`` / ``actors online
+ID`` record an availability change (the services offered change at once)."""
 from __future__ import annotations
 
 import argparse
+import sys
 
-from clients.client import CassiaClient
+from clients.client import CassiaClient, CassiaError
 from clients.console import OK, add_connection_args, add_id_actions, emit, run_client, table
+from clients.units import load_units, with_unit
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "actors", help="list actors, or take one offline / online",
+        "actors", help="list actors, show one, or take one offline / online",
         description="Without an action: every actor, its type, capabilities and whether it is "
-                    "available now. 'offline ID' / 'online ID' record an availability change; "
+                    "available now. 'show ID' prints one actor's facts (quantities with their "
+                    "units); 'offline ID' / 'online ID' record an availability change; "
                     "the services offered change at once.")
     add_connection_args(parser)
-    add_id_actions(parser, (("offline", "mark an actor unavailable"),
+    add_id_actions(parser, (("show", "one actor's facts, quantities with their units"),
+                            ("offline", "mark an actor unavailable"),
                             ("online", "mark an actor available again")),
                    id_help="the actor id, e.g. M1")
     parser.set_defaults(func=run)
@@ -25,6 +30,8 @@ def run(args: argparse.Namespace) -> int:
     action = getattr(args, "action", None)
     if action in ("offline", "online"):
         return run_client(f"cassia actors {action}", args, lambda c: _set(c, args))
+    if action == "show":
+        return run_client("cassia actors show", args, lambda c: _show(c, args))
     return run_client("cassia actors", args, lambda c: _list(c, args))
 
 
@@ -36,6 +43,23 @@ def _list(client: CassiaClient, args: argparse.Namespace) -> int:
         ("actor", "type", "available", "capabilities"),
         [(a["id"], a["type"], {True: "yes", False: "no"}.get(a["available"], "?"),
           ", ".join(a["capabilities"] or [])) for a in rows]))
+    return OK
+
+
+def _show(client: CassiaClient, args: argparse.Namespace) -> int:
+    actor = client.actors.get(args.id).model_dump(mode="json")
+    available = client.state().actors.get(args.id)
+    units: dict[str, str] = {}
+    if not args.json:
+        try:
+            units = load_units(client)
+        except CassiaError as error:  # the facts still show, as bare numbers
+            print(f"cassia actors show: units not shown: {error}", file=sys.stderr)
+    facts = [(k, with_unit(units, k, v)) for k, v in actor.items()
+             if v is not None and v != [] and k != "id"]
+    facts.append(("available", {True: "yes", False: "no"}.get(available, "?")))
+    emit(args, {**actor, "available": available},
+         lambda: f"actor {args.id}\n" + table(("fact", "value"), facts))
     return OK
 
 

@@ -5,6 +5,7 @@ import { api, describe } from "./api.js";
 import { $, h } from "./dom.js";
 import { Kitchen } from "./kitchen.js";
 import { loadServices } from "./services.js";
+import { loadUnits, withUnit } from "./units.js";
 
 export const kitchen = new Kitchen($("#kitchen"), openDetails);
 // The surfaces, actors and objects (objectList) the page drew, and the state as last read.
@@ -13,7 +14,7 @@ let opened = 0; // the latest details asked for; an older answer is dropped
 
 export async function load() {
   const [surfaces, actors, objects, state] = await Promise.all(
-    ["surfaces", "actors", "objects", "state"].map((p) => api(p)));
+    [...["surfaces", "actors", "objects", "state"].map((p) => api(p)), loadUnits()]);
   model = { surfaces, actors, objectList: objects, state };
   kitchen.render(model);
 }
@@ -50,7 +51,7 @@ async function showDetails(kind, record) {
   const facts = h("dl");
   for (const [k, v] of Object.entries(record)) {
     if (v === null || v === undefined || k === "capabilities" || (Array.isArray(v) && !v.length)) continue;
-    facts.append(h("dt", {}, k), h("dd", {}, Array.isArray(v) ? v.join(", ") : String(v)));
+    facts.append(h("dt", {}, k), h("dd", {}, withUnit(k, v)));
   }
   const parts = [h("h3", {}, `${kind} ${record.id}`), facts];
   if (kind === "object") {
