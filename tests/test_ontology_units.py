@@ -164,3 +164,31 @@ def test_a_1_2_store_older_than_the_merge_base_gets_the_units(tmp_path, monkeypa
     path = tmp_path / "kb.sqlite3"
     make_1_2_store(path, monkeypatch, with_base=False)
     assert_upgraded(path)
+
+
+def test_a_1_1_store_gets_the_axioms_of_1_2_and_the_units_of_1_3(tmp_path, monkeypatch):
+    """No store of 1.1 kept a merge base (stores kept it from 1.2 on): it merges against the
+    shipped copy of 1.1; without it, it got only labels and comments, so never 1.2's
+    disjointness or transitive partOf, nor 1.3's units."""
+    one_one = upgrade.VERSIONS_DIR / "cassia-1.1.ttl"
+    path = tmp_path / "kb.sqlite3"
+    with monkeypatch.context() as m:
+        m.setattr(opening, "ONTOLOGY_FILE", one_one)
+        kb = KnowledgeBase.open(path, seed=False)
+    try:
+        with kb.transaction():
+            kb._db.execute(f"DELETE FROM {upgrade.BASE_TABLE}")
+        g = store_graph(kb)
+        assert str(g.value(ONT, OWL.versionInfo)) == "1.1"
+        assert (CASSIA.partOf, RDF.type, OWL.TransitiveProperty) not in g
+    finally:
+        kb.close()
+    kb = KnowledgeBase.open(path, seed=False)
+    try:
+        g = store_graph(kb)
+        assert str(g.value(ONT, OWL.versionInfo)) == "1.3"
+        assert unit_problems(g) == []
+        assert (CASSIA.partOf, RDF.type, OWL.TransitiveProperty) in g
+        assert set(file_graph()) <= set(g)
+    finally:
+        kb.close()
