@@ -173,8 +173,10 @@ def _solve(solver, model) -> int:
         while not done.wait(0.1):
             pass
     except KeyboardInterrupt:
+        # Again until it has ended: a stop asked before the thread has entered Solve is lost.
         solver.StopSearch()
-        done.wait()
+        while not done.wait(0.05):
+            solver.StopSearch()
         search.join()  # the search has ended: only the thread's own exit is left
         raise
     if isinstance(answer[0], BaseException):

@@ -221,10 +221,14 @@ def test_ctrl_c_stops_an_exact_search_instead_of_answering_its_best_so_far():
     problem = Problem.from_dict(_hard_problem())
 
     def interrupt_once_searching() -> None:
+        # Once the search thread runs (is_alive: started, not merely listed, as it is while
+        # Thread.start() is still setting it up) and the caller waits on it: a Ctrl-C inside
+        # Thread.start() itself, a window of microseconds for a person, is not what this tests.
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not any(
-                t.name == "cp-sat" for t in threading.enumerate()):
+                t.name == "cp-sat" and t.is_alive() for t in threading.enumerate()):
             time.sleep(0.05)
+        time.sleep(0.3)
         os.kill(os.getpid(), signal.SIGINT)
 
     threading.Thread(target=interrupt_once_searching, daemon=True).start()

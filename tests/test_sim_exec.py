@@ -154,7 +154,14 @@ def test_bad_schedules_are_rejected_with_the_field_named(kitchen):
 
 
 def test_unreachable_handover_split_falls_back_to_the_assigned_agent(kitchen):
-    problem = _pasta_problem()
+    # the problem declares that M2 reaches table_left, so that what refuses the split is
+    # the physics: its arm cannot pick the pasta up by the box
+    d = scenario_dict("kitchen-sim1")
+    d["tasks"] = [t for t in d["tasks"] if t["id"] in ("7", "8", "9")]
+    for r in d["robots"]:
+        if r["id"] == "M2":
+            r["reach"] = [*r["reach"], "table_left"]
+    problem = planner.Problem.from_dict(d)
     schedule = planner.plan(problem, method="auction").to_dict()
 
     def policy(task, waypoints, current, free, kitchen):
