@@ -8,7 +8,6 @@ sets at 5 cm (~15 s each); reach maps in a per-session ``CASSIA_CACHE_DIR``."""
 from __future__ import annotations
 
 import asyncio
-import os
 
 import numpy as np
 import pytest
@@ -18,6 +17,7 @@ from server.app import create_app
 from server.suitability_cache import (LAYERS, BuildFailed, MapKey, MapSet, SuitabilityMaps,
                                       load)
 from simulator.robot_models import kitchen_mounts
+from test_server_suitability import cache_dir  # noqa: F401  (reach maps per session)
 from test_server_support import AUTH, make_settings, open_unseeded
 
 CUP = {"id": "cup", "label": "cup", "mass": 0.3, "width": 0.08, "depth": 0.08, "height": 0.1}
@@ -28,19 +28,7 @@ ARMS = ("M0", "M1", "M2")  # fixed arms: the same configuration per voxel whatev
 
 
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory):
-    path = tmp_path_factory.getbasetemp() / "suitability-reach-cache"
-    old = os.environ.get("CASSIA_CACHE_DIR")
-    os.environ["CASSIA_CACHE_DIR"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("CASSIA_CACHE_DIR", None)
-    else:
-        os.environ["CASSIA_CACHE_DIR"] = old
-
-
-@pytest.fixture(scope="module")
-def client(cache_dir, tmp_path_factory):
+def client(cache_dir, tmp_path_factory):  # noqa: F811
     app = create_app(make_settings(tmp_path_factory.mktemp("user-objects")), open_kb=open_unseeded)
     with TestClient(app) as c:
         assert c.post("/objects", json=CUP, headers=AUTH).status_code == 201
