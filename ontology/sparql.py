@@ -36,7 +36,7 @@ from . import sparql_algebra  # noqa: F401  (rdflib fixes: FILTER(false), empty 
 from .errors import KnowledgeError, SparqlSyntaxError, UpdateTooLarge
 from .readers import check_timeout, deadline_guard  # noqa: F401  (part of this module's API)
 from .sparql_data import DataSyntaxError, DataTermError, parse_data_update
-from .sparql_native import _native_text, native_result, native_rows, native_safe
+from .sparql_native import _native_text, native_exact, native_result, native_rows, native_safe
 from .store import QuadStore
 from .vocab import BASE_IRI, GRAPHS
 
@@ -270,9 +270,16 @@ def run_update(store: QuadStore, update: Update,
 
 
 def _native_select(store: QuadStore, world, text: str) -> Result | None:
-    """owlready2's SQL translation of a SELECT, or None when it cannot handle the query."""
+    """owlready2's SQL translation of a SELECT, or None when it cannot handle the query (or
+    its answer would count a triple stored in two graphs twice)."""
     prepared = prepare_native(world, text)
     if prepared is None:
+        return None
+    algebra = parse_query(text).algebra  # cached by text: the algebra run_query was given
+    # owlready2's ``SELECT *`` over a UNION keeps only some of the variables as columns
+    columns = {n.lstrip("?") if isinstance(n, str) else n for n in prepared.column_names}
+    if columns != {str(v) for v in algebra["PV"]} \
+            or not native_exact(store, algebra):
         return None
     try:
         return native_result(store, prepared, ())

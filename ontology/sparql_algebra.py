@@ -1,4 +1,4 @@
-"""Three corrections to rdflib's SPARQL engine (rdflib 7), installed on import.
+"""Corrections to rdflib's SPARQL engine (rdflib 7), installed on import.
 
 Both wrong answers came up when Apache Jena checked the endpoint against its own engine:
 
@@ -13,22 +13,34 @@ Both wrong answers came up when Apache Jena checked the endpoint against its own
 * ``CONSTRUCT WHERE { ... } LIMIT n`` (or with ORDER BY, OFFSET) failed ("TypeError:
   'NoneType' object is not iterable", a 400 for a valid query): rdflib takes the template of
   the short form from ``query.p.p``, the pattern only when no solution modifier wraps it.
+* ``p*`` and ``p?`` from a given node answered that node twice when a path led back to it
+  (``c:Fridge owl:equivalentClass* ?x``: Fridge, Fridge, Refrigerator): rdflib yields the
+  zero-length match without recording it among the matches it removes duplicates from. A
+  path's solutions are a set (SPARQL 1.1 §18.4, ALP); each pair now comes once.
+* ``BNODE("x")`` answered one blank node for the whole query: SPARQL 1.1 §17.4.2.9 wants the
+  same one for the same string within one solution only, a new one in every other solution.
+  A solution is told apart by its bindings other than the blank nodes ``BNODE(str)`` made
+  (so two identical solutions of a bag still share theirs).
 
-rdflib looks these functions up by name inside its algebra and evaluate modules, so replacing
-them there changes every query, and the WHERE of updates alike.
+rdflib looks these functions up by name inside its algebra and evaluate modules (and the path
+and bindings classes' attributes), so replacing them there changes every query, and the WHERE
+of updates alike.
 """
 from __future__ import annotations
 
 from typing import Any
 
 from rdflib import Literal
+from rdflib.paths import MulPath
 from rdflib.plugins.sparql import algebra, evaluate
 from rdflib.plugins.sparql.operators import and_
 from rdflib.plugins.sparql.parserutils import CompValue
+from rdflib.plugins.sparql.sparql import FrozenBindings
 
 _collect_filters = algebra.collectAndRemoveFilters
 _translate_values = algebra.translateValues
 _eval_construct = evaluate.evalConstructQuery
+_mul_path_eval = MulPath.eval
 
 
 def collect_filters(parts: list[CompValue]) -> Any:
@@ -61,6 +73,34 @@ def eval_construct_query(ctx: Any, query: CompValue) -> Any:
     return _eval_construct(ctx, query)
 
 
+def mul_path_eval(self: MulPath, graph: Any, subj: Any = None, obj: Any = None,
+                  first: bool = True) -> Any:
+    """rdflib's ``*`` / ``+`` / ``?`` path, each (start, end) pair once."""
+    seen = set()
+    for pair in _mul_path_eval(self, graph, subj, obj, first):
+        if pair not in seen:
+            seen.add(pair)
+            yield pair
+
+
+class _SolutionBNodes:
+    """``BNODE(str)``'s table of blank nodes for one solution (rdflib's ``ctx.bnodes[str]``),
+    kept in the query's table under (string, solution)."""
+
+    def __init__(self, solution: FrozenBindings) -> None:
+        self.solution = solution
+
+    def __getitem__(self, label: Any) -> Any:
+        query = self.solution.ctx
+        made = query.__dict__.setdefault("_cassia_bnodes_made", set())
+        key = (label, frozenset(item for item in self.solution.items() if item[1] not in made))
+        node = query.bnodes[key]
+        made.add(node)
+        return node
+
+
 algebra.collectAndRemoveFilters = collect_filters
 algebra.translateValues = translate_values
 evaluate.evalConstructQuery = eval_construct_query
+MulPath.eval = mul_path_eval
+FrozenBindings.bnodes = property(_SolutionBNodes)  # type: ignore[assignment]
