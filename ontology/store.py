@@ -207,6 +207,11 @@ class QuadStore(Store):
             o = o.decode("utf-8")
         if isinstance(o, float) and dt in (str(XSD.integer), str(XSD.int), str(XSD.long)):
             o = int(o)
+        if isinstance(o, str):
+            # The lexical form as it was written: rdflib's normalising would read a stored
+            # "2027-01-01T00:00:00Z" back as "…+00:00", another RDF term, which then matched
+            # nothing (a join on it, or a lookup of the term a query had just answered).
+            return Literal(o, datatype=URIRef(dt), normalize=False)
         return Literal(str(o) if not isinstance(o, bool) else str(o).lower(), datatype=URIRef(dt))
 
     # ---- graphs ----

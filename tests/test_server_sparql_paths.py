@@ -53,3 +53,25 @@ async def test_zero_or_more_path_answers_a_node_once(client):
                                 "FILTER(isIRI(?x)) }")
     assert got == ["http://cassia.dev/ont#Fridge",
                    "http://www.ease-crc.org/ont/SOMA.owl#Refrigerator"]
+
+
+async def test_a_literal_reads_back_as_the_term_written(client):
+    """A dateTime written with "Z" read back as "+00:00", rdflib's normal form: another
+    RDF term, so a join on it, or a lookup of the term just answered, matched nothing. The
+    same instant written the other way is another term (a join keeps them apart), while a
+    FILTER compares values (it finds both)."""
+    r = await client.post("/sparql", content=P + "INSERT DATA { GRAPH "
+                          "<http://cassia.dev/graph/instances> { "
+                          "d:milk c:bestBefore '2027-01-01T00:00:00Z'^^<http://www.w3.org/2001/"
+                          "XMLSchema#dateTime> . d:juice c:bestBefore '2027-01-01T00:00:00+00:00'"
+                          "^^<http://www.w3.org/2001/XMLSchema#dateTime> } }",
+                          headers={**AUTH, "Content-Type": "application/sparql-update"})
+    assert r.status_code == 204, r.text
+    assert await _values(client, "SELECT ?t WHERE { ?s c:bestBefore ?t }") == [
+        "2027-01-01T00:00:00+00:00", "2027-01-01T00:00:00Z"]
+    joined = await _values(client, "SELECT ?x WHERE { d:milk c:bestBefore ?t ; a ?k . "
+                                   "?x c:bestBefore ?t }")
+    assert set(joined) == {"http://cassia.dev/data#milk"}
+    same = await _values(client, "SELECT ?x WHERE { d:milk c:bestBefore ?t . ?x c:bestBefore ?u "
+                                 "FILTER(?t = ?u) }")
+    assert set(same) == {"http://cassia.dev/data#milk", "http://cassia.dev/data#juice"}
