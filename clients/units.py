@@ -9,6 +9,7 @@ position, an extent) has the unit its three parts share, else none.
 from __future__ import annotations
 
 import re
+import sys
 from typing import Any
 
 from clients.client import CassiaClient
@@ -43,6 +44,21 @@ def with_unit(units: dict[str, str], field: str, value: Any) -> str:
     numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     unit = unit_of(units, field) if numbers else None
     return f"{text} {unit}" if unit else text
+
+
+def facts_with_units(client: CassiaClient, record: dict[str, Any], prog: str
+                     ) -> list[tuple[str, str]]:
+    """A record's ``(field, value)`` rows for people, each quantity with its unit; if the
+    units cannot be read, the numbers bare and one line on stderr saying why."""
+    from clients.client import CassiaError
+
+    try:
+        units = load_units(client)
+    except CassiaError as error:
+        print(f"{prog}: units not shown: {error}", file=sys.stderr)
+        units = {}
+    return [(k, with_unit(units, k, v)) for k, v in record.items()
+            if v is not None and v != [] and k != "id"]
 
 
 def _property_of(field: str) -> str:

@@ -26,6 +26,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "executions",
     "state",
     "actors",
+    "objects",
     "sparql",
     "kb",
     "simulate",

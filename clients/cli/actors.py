@@ -4,11 +4,10 @@ ID`` record an availability change (the services offered change at once)."""
 from __future__ import annotations
 
 import argparse
-import sys
 
-from clients.client import CassiaClient, CassiaError
+from clients.client import CassiaClient
 from clients.console import OK, add_connection_args, add_id_actions, emit, run_client, table
-from clients.units import load_units, with_unit
+from clients.units import facts_with_units
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -49,17 +48,12 @@ def _list(client: CassiaClient, args: argparse.Namespace) -> int:
 def _show(client: CassiaClient, args: argparse.Namespace) -> int:
     actor = client.actors.get(args.id).model_dump(mode="json")
     available = client.state().actors.get(args.id)
-    units: dict[str, str] = {}
-    if not args.json:
-        try:
-            units = load_units(client)
-        except CassiaError as error:  # the facts still show, as bare numbers
-            print(f"cassia actors show: units not shown: {error}", file=sys.stderr)
-    facts = [(k, with_unit(units, k, v)) for k, v in actor.items()
-             if v is not None and v != [] and k != "id"]
-    facts.append(("available", {True: "yes", False: "no"}.get(available, "?")))
-    emit(args, {**actor, "available": available},
-         lambda: f"actor {args.id}\n" + table(("fact", "value"), facts))
+
+    def human() -> str:
+        facts = facts_with_units(client, actor, "cassia actors show")
+        facts.append(("available", {True: "yes", False: "no"}.get(available, "?")))
+        return f"actor {args.id}\n" + table(("fact", "value"), facts)
+    emit(args, {**actor, "available": available}, human)
     return OK
 
 
