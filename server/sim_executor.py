@@ -347,7 +347,9 @@ async def _relay(runner: Any, ex: Any, event: dict, doors: Any, refused: dict[st
                             {"robot": event.get("agent"), "sim_time": event["time"],
                              # where the kitchen found it, unless the service refused it
                              "surface": None if task in refused else surface,
-                             "error": error},
+                             "error": error,
+                             # the deepest its item or arm went into the furniture, or None
+                             "penetration": event.get("penetration")},
                             agents=None if task in refused else event.get("agents"))
         await doors.end(task)
     elif kind == "object_grasped":  # in a hand: a cancel now leaves it where it was

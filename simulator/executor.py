@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from planner import Problem
-from simulator import grip, motion, placement
+from simulator import grip, motion, penetration, placement
 from simulator.declared_reach import undeclared_segment
 from simulator.manipulation import (destination, handover_point, pick_and_place,
                                     planned_waypoints, unreachable_segment)
@@ -147,6 +147,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
     knocked: dict[str, np.ndarray] = {}  # item -> where it was at the last check (moving)
     settling: set[str] = set()  # just put down
     disturbances: list[dict] = []
+    watch = penetration.FurnitureWatch(kitchen)  # on each task's record as it goes
 
     def free_agents(task_id: str, current: str) -> list[str]:
         rec = records[task_id]
@@ -263,6 +264,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         kitchen.step()
         steps += 1
         now += DT
+        watch.check(now, records, active, owner)
         for ev in log:
             kind, agent, obj = ev
             if kind == "no_clear_path":
@@ -312,7 +314,8 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
                        "times": rec.handover_times}
             yield {"event": "task_finished", "time": round(now, 4), "task": tid,
                    "agent": "+".join(rec.agents), "agents": list(rec.agents), "ok": rec.ok,
-                   "surface": rec.final_surface, "error": rec.error}
+                   "surface": rec.final_surface, "error": rec.error,
+                   "penetration": rec.penetration}
     makespan = max((r.finish or 0.0) for r in records.values())
     objects = {o: kitchen.surface_of(o) for o in kitchen.objects}
     result = ExecutionResult(kitchen.scenario, records, makespan, steps, objects, disturbances)

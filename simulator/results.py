@@ -29,6 +29,10 @@ class TaskRecord:
     handover_points: list[list[float]] = field(default_factory=list)
     handover_times: list[float] = field(default_factory=list)  # when each point is let go
     notes: list[str] = field(default_factory=list)
+    # the deepest its held item or arms went into the furniture on the way, or None
+    # (:mod:`simulator.penetration`): depth (m), part, by (item or agent link), time, and
+    # the deepest of each (by, part) in contacts
+    penetration: dict | None = None
 
     def to_dict(self) -> dict:
         return {"task": self.task, "object": self.object, "agents": list(self.agents),
@@ -38,7 +42,22 @@ class TaskRecord:
                 "target_surface": self.target_surface, "final_surface": self.final_surface,
                 "final_tilt": rounded(self.final_tilt), "ok": self.ok, "error": self.error,
                 "handover_points": self.handover_points,
-                "handover_times": list(self.handover_times), "notes": list(self.notes)}
+                "handover_times": list(self.handover_times), "notes": list(self.notes),
+                "penetration": _copy(self.penetration)}
+
+
+def _copy(pen: dict | None) -> dict | None:
+    return None if pen is None else {**pen, "contacts": [dict(c) for c in pen["contacts"]]}
+
+
+def describe_penetration(pen: dict) -> str:
+    """One line for a record's ``penetration``: how deep, into which part, what went in,
+    when; then the others (what went how deep into which part)."""
+    others = [f"{c['by']} {c['depth'] * 100:.1f} cm into the {c['part']}"
+              for c in pen.get("contacts", [])[1:]]
+    also = f"; also {', '.join(others)}" if others else ""
+    return (f"{pen['by']} went {pen['depth'] * 100:.1f} cm into the {pen['part']} at "
+            f"{pen['time']:.1f} s{also}")
 
 
 def rounded(x: float | None) -> float | None:

@@ -93,6 +93,7 @@ class Kitchen:
         self.surfaces: dict[str, Surface] = {}
         self.surface_body: dict[str, int] = {}
         self.furniture: list[int] = []
+        self.part_names: dict[int, str] = {}  # furniture body -> its part's name (reports)
         furniture.build_furniture(self)
         furniture.build_fridge(self)
         self.objects: dict[str, int] = {n: self._build_object(n, i - len(OBJECTS))
@@ -127,12 +128,14 @@ class Kitchen:
 
     # -- building -----------------------------------------------------------------------
     def _box(self, half: tuple[float, float, float], pos: tuple[float, float, float],
-             rgba=(0.75, 0.7, 0.6, 1.0), surface: str | None = None) -> int:
+             rgba=(0.75, 0.7, 0.6, 1.0), surface: str | None = None,
+             name: str | None = None) -> int:
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.cid)
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba,
                                   physicsClientId=self.cid)
         body = p.createMultiBody(0.0, col, vis, pos, physicsClientId=self.cid)
         self.furniture.append(body)
+        self.part_names[body] = name or surface or f"furniture part {len(self.furniture)}"
         if surface is not None:
             rect = (pos[0] - half[0], pos[0] + half[0], pos[1] - half[1], pos[1] + half[1])
             self.surfaces[surface] = Surface(surface, pos[2] + half[2], rect)

@@ -341,6 +341,9 @@ async def test_default_executor_runs_the_kitchen_in_physics_with_handovers(seede
         finished = [e for e in events if e["type"] == "task_finished"]
         assert len(finished) == len(record["schedule"]["assignments"])
         assert all(e["outcome"] == "succeeded" for e in finished)
+        # each says how deep its item or arm went into the furniture (None: not at all)
+        went = [e["penetration"] for e in finished if e["penetration"] is not None]
+        assert all(pen["depth"] > 0.003 and pen["part"] for pen in went)
         handovers = {e["task"]: e["agents"] for e in events if e["type"] == "handover"}
         assert handovers.get("9") == ["M1", "M2"]
         # Who did it, as the execution and the episodic memory keep it: both agents, not

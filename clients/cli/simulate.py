@@ -142,7 +142,19 @@ def format_table(data: dict) -> str:
         rows.append(f"  {d['time']:7.1f} s  {d['object']:<7} {moved:.2f} m from "
                     f"({', '.join(f'{c:.2f}' for c in d['from'])}); tasks running: "
                     f"{', '.join(d['tasks']) or 'none but its own'}")
+    rows += _penetrations(data["tasks"])
     return "\n".join(rows)
+
+
+def _penetrations(tasks: list[dict]) -> list[str]:
+    """Lines for the tasks whose item or arm went into the furniture on the way."""
+    from simulator.results import describe_penetration
+
+    went = [t for t in tasks if t.get("penetration")]
+    rows = [f"tasks whose item or arm went into the furniture: {len(went)}"] if went else []
+    for t in went:
+        rows.append(f"  {t['task']:>4}  {t['agent']:<9} {describe_penetration(t['penetration'])}")
+    return rows
 
 
 def write_gantt(data: dict, path: Path) -> None:
