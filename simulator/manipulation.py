@@ -5,9 +5,11 @@ Every function here returns a generator advanced once per physics step (see
 :mod:`simulator.motion`) or plans with IK only. Fixed arms carry along a Cartesian path out of
 and into the pick/place approaches, with a joint-space crossing in between; if that would hit
 another item (standing, or about to be put down by a running task), along the lowest clear
-path the arm can follow (:mod:`simulator.clearance`). CAPDI first drives along its path to a
-base pose that reaches the item, then, its hand tucked over its base, to one that reaches the
-place.
+path the arm can follow (:mod:`simulator.clearance`). The arm and the item keep clear of the
+furniture: the joint-space moves go around it, the ways in are on an IK branch that does
+(:mod:`simulator.ways_in`, :mod:`simulator.carry_paths`), and the hand leaves a place the way
+it came in. CAPDI, its hand tucked over its base, first drives along its path to a base pose
+that reaches the item, then to one that reaches the place.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from simulator import clearance, grip, ik, motion
+from simulator import carry_paths, clearance, grip, ik, motion, ways_in
 from simulator.motion import MotionError
 from simulator.robot_models import AgentMount
 from simulator.world import Kitchen
@@ -99,45 +101,47 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
     place_ax = motion.approach_at(kitchen, place)
     mount = kitchen.mounts[agent]
     if mount.mobile:
+        # it drives with its hand over its base (at rest, out ahead, it swept through the tap)
+        yield from _tuck(kitchen, agent)
         base = _mobile_base_for(kitchen, agent, pick, pick_ax)
         yield from motion.drive(kitchen, agent, motion.PathPolyline(mount.path).locate(base), speed)
-    q_grasp = motion.first_grasp(kitchen, agent, pick, pick_ax)
-    entry = motion.entry_point(pick, pick_ax)
-    down = motion.line(entry, pick)
-    near = _near(down, pick)
-    # solve the descent backwards from the verified grasp, then play it forwards
-    qs = motion.ik_chain(kitchen, agent, down[::-1], np.tile(pick_ax, (len(down), 1)),
-                         q_grasp, near[::-1])[::-1]
-    yield from motion.move_joints(kitchen, agent, [qs[0]])
+    down = motion.line(motion.entry_point(pick, pick_ax), pick)
+    # solved backwards from a verified grasp, then played forwards
+    qs = ways_in.way_in(kitchen, agent, down, pick, pick_ax, kitchen.arm_q(agent))
+    yield from ways_in.move_clear(kitchen, agent, qs[0])
     yield from motion.move_joints(kitchen, agent, qs, down)
     cid = grip.grasp(kitchen, agent, obj)
     log.append(("grasp", agent, obj))
-    if mount.mobile:
-        # lift a little (the arm is low: the full entry height may be out of its reach),
-        # drive to a base pose that reaches the place, then go in from where the hand is
-        up = motion.line(pick, pick - np.asarray(pick_ax) * 0.05)
-        yield from motion.move_joints(kitchen, agent, motion.ik_chain(
-            kitchen, agent, up, np.tile(pick_ax, (len(up), 1)), kitchen.arm_q(agent),
-            _near(up, pick)), up)
-        grip.hold_level(kitchen, obj)
-        yield from _tuck(kitchen, agent)
-        base = _mobile_base_for(kitchen, agent, place, place_ax)
-        yield from motion.drive(kitchen, agent, motion.PathPolyline(mount.path).locate(base), speed)
-        here = kitchen.tool_pose(agent)[:3, 3]
-        b = motion.entry_point(place, place_ax)
-        first = motion.line(here, b)
-        pts = np.concatenate([first, motion.line(b, place)[1:]])
-        split = (0, len(first) - 1)
-        pick = here
-    else:
-        pts, split = _carry_split(kitchen, obj, pick, pick_ax, place, place_ax)
-    try:
-        qs, pts, k = _plan_carry(kitchen, agent, pts, split, pick, pick_ax, place, place_ax)
+    try:  # a carry that cannot be made drops the item where it is: the task fails visibly
+        if mount.mobile:
+            # lift a little (the arm is low: the full entry height may be out of its reach),
+            # drive to a base pose that reaches the place, then go in from where the hand is
+            up = motion.line(pick, pick - np.asarray(pick_ax) * 0.05)
+            yield from motion.move_joints(kitchen, agent, motion.ik_chain(
+                kitchen, agent, up, np.tile(pick_ax, (len(up), 1)), kitchen.arm_q(agent),
+                ways_in.near(up, pick)), up)
+            grip.hold_level(kitchen, obj)
+            yield from _tuck(kitchen, agent, obj)
+            base = _mobile_base_for(kitchen, agent, place, place_ax)
+            yield from motion.drive(kitchen, agent,
+                                    motion.PathPolyline(mount.path).locate(base), speed)
+            here = kitchen.tool_pose(agent)[:3, 3]
+            leg = ways_in.place_leg(place, place_ax)
+            first = motion.line(here, leg[0])
+            pts = np.concatenate([first, leg[1:]])
+            split = (0, len(first) - 1)
+            pick = here
+        else:
+            pts, split = _carry_split(kitchen, obj, pick, pick_ax, place, place_ax)
+            if abs(place_ax[2]) < 0.5:  # into a shelf (its crossing ends at the entry point)
+                pts = np.concatenate([pts[:split[1]], ways_in.place_leg(place, place_ax)])
+        qs, pts, k = _plan_carry(kitchen, agent, obj, pts, split, pick, pick_ax, place,
+                                 place_ax)
         if not mount.mobile:
             qs, pts, k = _clear_of_items(kitchen, agent, obj, (qs, pts, k),
                                          pick, pick_ax, place, place_ax, log)
     except MotionError:
-        grip.release(kitchen, cid)  # the item drops where it is: the task fails visibly
+        grip.release(kitchen, cid)
         raise
     # out of the pick along its approach, then held upright (CAPDI's already is)
     lift = 0 if mount.mobile else min(k, len(motion.line(pick, motion.entry_point(pick, pick_ax))))
@@ -152,11 +156,17 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
     grip.release(kitchen, cid)
     log.append(("release", agent, obj))
     yield from motion.wait(0.3)
-    back = motion.line(place, motion.entry_point(place, place_ax))
-    yield from motion.move_joints(kitchen, agent, motion.ik_chain(
-        kitchen, agent, back, np.tile(place_ax, (len(back), 1)), kitchen.arm_q(agent),
-        _near(back, place)), back)
-    yield from motion.move_joints(kitchen, agent, [kitchen.rest_pose(agent)])
+    if k < len(qs):  # out the way it came in (clear of the furniture: ways_in.way_in)
+        yield from motion.move_joints(kitchen, agent, qs[k:][::-1], pts[k:][::-1])
+    else:  # a carry around other items (_clear_of_items) is one chain: straight back up
+        back = motion.line(place, motion.entry_point(place, place_ax))
+        yield from motion.move_joints(kitchen, agent, motion.ik_chain(
+            kitchen, agent, back, np.tile(place_ax, (len(back), 1)), kitchen.arm_q(agent),
+            ways_in.near(back, place)), back)
+    if mount.mobile:  # ready to drive on (at rest its hand may be in the tap)
+        yield from _tuck(kitchen, agent)
+    else:
+        yield from ways_in.move_clear(kitchen, agent, kitchen.rest_pose(agent))
 
 
 # CAPDI drives with what it holds close over its arm's base (a little behind it, away from
@@ -165,16 +175,14 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
 TUCK = np.array([0.0, -0.03, 0.45])
 
 
-def _tuck(kitchen: Kitchen, agent: str) -> Iterator[None]:
+def _tuck(kitchen: Kitchen, agent: str, obj: str | None = None) -> Iterator[None]:
     """Bring the hand to TUCK over the arm base for driving (stays put if out of reach)."""
     T = kitchen.base_transform(agent)
-    here = kitchen.tool_pose(agent)[:3, 3]
     goal = T[:3, 3] + TUCK
-    way = motion.line(here, goal)
     res = ik.solve(kitchen.mounts[agent].model, T, goal, (0.0, 0.0, -1.0),
                    seed=kitchen.arm_q(agent), axis_tol=motion.TRANSIT_AXIS_TOL, axis_weight=0.05)
     if res.ok:
-        yield from motion.move_joints(kitchen, agent, [res.q], way[-1:])
+        yield from ways_in.move_clear(kitchen, agent, res.q, obj)
 
 
 # A tall item hangs ~0.1 m below the hand: tilted by the transit tolerance (1.2 rad) its
@@ -202,7 +210,7 @@ def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_
         return planned
     for way in clearance.detours(kitchen, obj, a, b, legs):
         pts = np.concatenate([motion.line(pick, a), way[1:], motion.line(b, place)[1:]])
-        strict = _near(pts, pick) | _near(pts, place)
+        strict = ways_in.near(pts, pick) | ways_in.near(pts, place)
         try:
             qs = motion.ik_chain(kitchen, agent, pts, np.tile(down, (len(pts), 1)),
                                  kitchen.arm_q(agent), strict, tilt=CLEAR_TILT)
@@ -215,8 +223,9 @@ def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_
     return planned
 
 
-def _plan_carry(kitchen: Kitchen, agent: str, pts: np.ndarray, split: tuple[int, int],
-                pick, pick_ax, place, place_ax) -> tuple[list[np.ndarray], np.ndarray, int]:
+def _plan_carry(kitchen: Kitchen, agent: str, obj: str, pts: np.ndarray,
+                split: tuple[int, int], pick, pick_ax, place,
+                place_ax) -> tuple[list[np.ndarray], np.ndarray, int]:
     """Joint keyframes for a carry along ``pts``: Cartesian (IK per waypoint) where the
     hand goes out of/into a place (exact approach axis), joint-space in between (the
     middle of the path, where reach is easiest in joint space). Returns (qs, tool points,
@@ -225,19 +234,28 @@ def _plan_carry(kitchen: Kitchen, agent: str, pts: np.ndarray, split: tuple[int,
     head, tail = pts[:i_a2 + 1], pts[i_b2:]
     q_head = [kitchen.arm_q(agent)] if i_a2 == 0 else motion.ik_chain(
         kitchen, agent, head, np.tile(pick_ax, (len(head), 1)), kitchen.arm_q(agent),
-        _near(head, pick))
-    # the end: solve backwards from a verified placing configuration
-    q_place = motion.first_grasp(kitchen, agent, place, place_ax, seed=q_head[-1])
-    q_tail = motion.ik_chain(kitchen, agent, tail[::-1], np.tile(place_ax, (len(tail), 1)),
-                             q_place, _near(tail[::-1], place))[::-1]
-    q_mid, p_mid = motion.transit(kitchen, agent, q_head[-1], q_tail[0])
+        ways_in.near(head, pick))
+    blocked = carry_paths.arm_blocked(kitchen, agent, q_head)
+    if blocked:
+        raise MotionError(f"{agent}: its arm would go into the {blocked} lifting the item")
+    # into a shelf: raised less, down to level with the place, where the arm cannot reach
+    # the raised way in
+    rise = ways_in.SHELF_RISE
+    rises = (rise,) if abs(place_ax[2]) > 0.5 else (rise, rise / 2, 0.0)
+    for n, rise in enumerate(rises):
+        if n:
+            tail = ways_in.place_leg(place, place_ax, rise)
+        try:
+            q_tail = ways_in.way_in(kitchen, agent, tail, place, place_ax, q_head[-1])
+            break
+        except MotionError:
+            if n == len(rises) - 1:
+                raise
+    # in joint space, clear of the furniture (a straight move swung items into cupboards)
+    q_mid, p_mid = ways_in.dense(kitchen, agent, carry_paths.plan(kitchen, agent, q_head[-1],
+                                                           q_tail[0], obj))
     qs = q_head + q_mid[1:-1] + q_tail
     return qs, np.concatenate([head, p_mid[1:-1], tail]), len(qs) - len(q_tail)
-
-
-def _near(pts: np.ndarray, xyz: np.ndarray, radius: float = 0.03) -> np.ndarray:
-    """Waypoints close to a grasp/place point: there the approach axis must be exact."""
-    return np.linalg.norm(pts - xyz, axis=1) < radius
 
 
 def planned_waypoints(kitchen: Kitchen, obj: str, place: np.ndarray) -> np.ndarray:
