@@ -12,7 +12,7 @@ import re
 import sys
 from typing import Any
 
-from clients.client import CassiaClient
+from clients.client import CassiaClient, CassiaError
 
 CASSIA = "http://cassia.dev/ont#"
 QUERY = """PREFIX qudt: <http://qudt.org/schema/qudt/>
@@ -50,8 +50,6 @@ def facts_with_units(client: CassiaClient, record: dict[str, Any], prog: str
                      ) -> list[tuple[str, str]]:
     """A record's ``(field, value)`` rows for people, each quantity with its unit; if the
     units cannot be read, the numbers bare and one line on stderr saying why."""
-    from clients.client import CassiaError
-
     try:
         units = load_units(client)
     except CassiaError as error:

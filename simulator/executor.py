@@ -148,6 +148,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
     settling: set[str] = set()  # just put down
     disturbances: list[dict] = []
     watch = penetration.FurnitureWatch(kitchen)  # on each task's record as it goes
+    declared = {r: robots[r].reach for r in robots}  # the problem's reach, for splits
 
     def free_agents(task_id: str, current: str) -> list[str]:
         rec = records[task_id]
@@ -184,8 +185,7 @@ def _loop(kitchen: Kitchen, plan: list[dict], tasks: dict, robots: dict,
         segments = policy(t, wps, agent, free_agents(task_id, agent), kitchen)
         _check_segments(segments, len(wps), task_id)
         problem_ = ("" if segments == [(agent, 0, len(wps) - 1)]
-                    else undeclared_segment(segments, agent, t["location"], dest,
-                                            {r: robots[r].reach for r in robots})
+                    else undeclared_segment(segments, agent, t["location"], dest, declared)
                     or unreachable_segment(kitchen, obj, segments, wps, place))
         if problem_:
             # a split the agents cannot carry out: the assigned agent does the whole task

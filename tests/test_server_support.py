@@ -2,6 +2,7 @@
 ASGITransport, on the real knowledge base in a temporary directory."""
 from __future__ import annotations
 
+import json
 from collections.abc import AsyncIterator
 
 import httpx
@@ -84,3 +85,19 @@ async def add_service_recipe(client: httpx.AsyncClient, service: str, recipe: st
     r = await client.post("/recipes", headers=AUTH, json={
         "id": recipe, "realizes": service, "tasks": tasks})
     assert r.status_code == 201, r.text
+
+
+async def request_to_its_end(client: httpx.AsyncClient, service: str
+                             ) -> tuple[dict, list[dict]]:
+    """Request ``service`` (planned by auction), read its execution's event stream to its
+    end: the execution as ``GET /executions/{id}`` then answers it, and its events."""
+    import anyio
+
+    r = await client.post(f"/services/{service}/requests", headers=AUTH,
+                          json={"method": "auction"})
+    assert r.status_code == 201, r.text
+    execution = r.json()["execution"]
+    with anyio.fail_after(120):  # a bound, not a measure: the stream ends with the execution
+        text = (await client.get(f"/executions/{execution}/events")).text
+    events = [json.loads(line[5:]) for line in text.splitlines() if line.startswith("data:")]
+    return (await client.get(f"/executions/{execution}")).json(), events

@@ -4,9 +4,6 @@ says cannot hold an object, and an object recorded on a spot that is part of a k
 surface; once end to end through the REST API."""
 from __future__ import annotations
 
-import json
-
-import anyio
 import numpy as np
 import pytest
 
@@ -16,7 +13,8 @@ from server.sim_executor import simulable, start_state
 from simulator.executor import ExecutionError, execute, single_agent_policy
 from simulator.suitability.kitchen_policy import kitchen_handover_policy
 from test_server_support import (AUTH, _client, add_service_recipe,  # noqa: F401
-                                 anyio_backend, seeded_settings, seeded_template)
+                                 anyio_backend, request_to_its_end, seeded_settings,
+                                 seeded_template)
 
 SPOT = [-0.2, 0.1, 0.8]         # on the table, between M1's base and the box
 NOWHERE = [2.0, 2.0, 1.0]       # over no surface of the kitchen
@@ -132,25 +130,17 @@ async def test_a_recipe_to_a_place_added_through_rest_runs_in_physics(seeded_set
         await add_service_recipe(client, "spot_service", "coffee_to_spot", [
             {"id": "a", "capability": "PickAndPlace", "action": "put", "object": "coffee",
              "surface": "table_spot", "location": "table_spot", "duration": 30}])
-        r = await client.post("/services/spot_service/requests", headers=AUTH,
-                              json={"method": "auction"})
-        assert r.status_code == 201, r.text
-        execution = r.json()["execution"]
-        with anyio.fail_after(120):  # the stream ends with the execution
-            text = (await client.get(f"/executions/{execution}/events")).text
-        view = (await client.get(f"/executions/{execution}")).json()
+        view, events = await request_to_its_end(client, "spot_service")
         assert view["status"] == "succeeded", view
         # in physics (auto used to pick it, then stop on KeyError), put down at the spot
-        moved = [json.loads(line[5:]) for line in text.splitlines()
-                 if line.startswith("data:") and '"object_moved"' in line]
+        moved = [e for e in events if e["type"] == "object_moved"]
         assert moved and moved[-1]["surface"] == "table", moved  # the kitchen's surface
         assert np.linalg.norm(np.array(moved[-1]["position"][:2]) - SPOT[:2]) < 0.03
         # kept where the recipe says (the kitchen found it on the table, which the spot is
         # part of): it used to be kept "on table", and asking again moved it again
         now = (await client.get("/state")).json()["objects"]
         assert now["coffee"]["surface"] == "table_spot"
-        finished = [json.loads(line[5:]) for line in text.splitlines()
-                    if line.startswith("data:") and '"task_finished"' in line]
+        finished = [e for e in events if e["type"] == "task_finished"]
         assert [e["surface"] for e in finished] == ["table_spot"]
         r = await client.post("/services/spot_service/requests", headers=AUTH,
                               json={"method": "auction"})

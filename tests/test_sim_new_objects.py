@@ -4,9 +4,6 @@ six groceries; one too wide or too heavy for a robot fails its task naming the l
 without dimensions is refused (pybullet) or replayed (auto), saying why."""
 from __future__ import annotations
 
-import json
-
-import anyio
 import pytest
 
 import planner
@@ -15,7 +12,8 @@ from simulator.executor import execute
 from simulator.objects import spec_from_record
 from simulator.world import Kitchen
 from test_server_support import (AUTH, _client, add_service_recipe,  # noqa: F401
-                                 anyio_backend, seeded_settings, seeded_template)
+                                 anyio_backend, request_to_its_end, seeded_settings,
+                                 seeded_template)
 
 CUP = {"id": "cup", "label": "cup", "mass": 0.3, "width": 0.08, "depth": 0.08, "height": 0.1}
 
@@ -91,14 +89,7 @@ async def _post_cup_recipe(client, cup: dict) -> None:
 
 
 async def _run(client) -> tuple[dict, list[dict]]:
-    r = await client.post("/services/cup_service/requests", headers=AUTH,
-                          json={"method": "auction"})
-    assert r.status_code == 201, r.text
-    execution = r.json()["execution"]
-    with anyio.fail_after(120):  # the stream ends with the execution
-        text = (await client.get(f"/executions/{execution}/events")).text
-    events = [json.loads(line[5:]) for line in text.splitlines() if line.startswith("data:")]
-    return (await client.get(f"/executions/{execution}")).json(), events
+    return await request_to_its_end(client, "cup_service")
 
 
 @pytest.mark.anyio
