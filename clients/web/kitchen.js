@@ -10,6 +10,8 @@ const KEY_ROW = 16, KEY_COLS = 7, KEY_W = 90;
 const CHIP_ROW = 24, CHIP_COLS = 6, CHIP_W = 104; // devices and people without a place: below the key
 const WIDTH = 640;
 const ELSEWHERE = [24, 24];        // px: objects on no place the map shows
+const ELSEWHERE_W = 150;           // px: how far right their row may run
+const POINT_ROOM = [66, 62];       // px: the room objects at a point (a location) may take
 const COLOURS = ["#e07a5f", "#3d405b", "#81b29a", "#f2cc8f", "#6d597a", "#118ab2", "#ef476f"];
 
 export const px = ([x, y]) => [ORIGIN.x + x * SCALE, ORIGIN.y - y * SCALE];
@@ -78,6 +80,28 @@ function shortLabel(s, labelOf) {
   return whole && label.startsWith(`${whole} `) ? label.slice(whole.length + 1) : label;
 }
 
+// Where the i-th of `count` objects on one spot goes, relative to the spot, and its scale:
+// three to a row 22 px apart and rows 24 px apart, downwards, while that stays inside `room`
+// (the width and height in px around the spot); else (a crowded kitchen) a grid packed into
+// `room` with the squares shrunk to their spacing, so that they never spill over their
+// neighbours, the key or the map's edge, and each can still be clicked.
+export function slot(i, count, [w, d]) {
+  const rows = Math.ceil(count / 3);
+  if (w / 2 >= 29 && d / 2 >= Math.max(11, -4 + (rows - 1) * 24 + 7)) {
+    return [((i % 3) - 1) * 22, -4 + Math.floor(i / 3) * 24, 1];
+  }
+  const [W, H] = [Math.max(0, w - 16), Math.max(0, d - 16)]; // centres: a square's half inside
+  const cols = Math.min(count, Math.max(1, Math.round(Math.sqrt(count * W / Math.max(H, 1)))));
+  const packed = Math.ceil(count / cols);
+  const dx = cols > 1 ? Math.min(22, W / (cols - 1)) : 22;
+  const dy = packed > 1 ? Math.min(24, H / (packed - 1)) : 24;
+  return [((i % cols) - (cols - 1) / 2) * dx, (Math.floor(i / cols) - (packed - 1) / 2) * dy,
+          shrink(Math.min(dx, dy))];
+}
+
+// The scale of a 14 px square given `spacing` px to the next: 2 px apart, at most its size.
+const shrink = (spacing) => Math.max(0.3, Math.min(1, (spacing - 2) / 14));
+
 export class Kitchen {
   constructor(svg, onSelect) {
     this.svg = svg;
@@ -102,6 +126,7 @@ export class Kitchen {
     el("rect", { class: "floor", x: 0, y: 0, width: WIDTH, height }, this.svg);
     const order = { TableSurface: 0, Box: 2, Cupboard: 1, Shelf: 3 };
     this.bases = model.actors.filter((a) => a.base).map((a) => px(a.base));
+    this.room = {}; // surface id -> [w, d] px of its outline: where its objects may go
     const surfaces = [...model.surfaces].sort((a, b) => (order[a.type] ?? 4) - (order[b.type] ?? 4));
     for (const s of surfaces) this.drawSurface(s);
     let strip = 0;
@@ -147,6 +172,7 @@ export class Kitchen {
     if (s.extent) {
       const band = this.bands[s.id];
       const [w, d] = [s.extent[0] * SCALE, (band ? band.depth : s.extent[1]) * SCALE];
+      this.room[s.id] = [w, d];
       el("rect", { x: cx - w / 2, y: cy - d / 2, width: w, height: d, rx: 3 }, g);
       if (band) { // beside its band, on the outer side: inside is for the objects
         const outer = at[0] < 0;
@@ -231,7 +257,7 @@ export class Kitchen {
       const [x, y] = place ? px(place) : chip || ELSEWHERE;
       elsewhere ||= !place && !chip;
       g.style.display = "";
-      (spots[`${Math.round(x / 10)},${Math.round(y / 10)}`] ||= []).push([g, x, y, !place]);
+      (spots[`${Math.round(x / 10)},${Math.round(y / 10)}`] ||= []).push([g, x, y, !place, surface]);
       g.dataset.surface = surface;
     }
     this.svg.querySelector(".elsewhere")?.remove();
@@ -240,10 +266,18 @@ export class Kitchen {
          this.svg).textContent = "elsewhere";
     }
     for (const here of Object.values(spots)) {
+      // Off the map's places, in a row: leftwards from the chip's end, inside the chip, or
+      // rightwards from the corner; 16 px apart, closer when many.
+      const corner = here[0][3] && !this.chipAt[here[0][4]];
+      const run = corner ? ELSEWHERE_W : CHIP_W - 26;
+      const step = Math.min(16, run / Math.max(1, here.length - 1));
+      // On a spot shared by several surfaces (a shelf and its cupboard) the smallest outline.
+      const rooms = here.map(([, , , , surface]) => this.room[surface] || POINT_ROOM);
+      const room = [Math.min(...rooms.map((r) => r[0])), Math.min(...rooms.map((r) => r[1]))];
       here.forEach(([g, x, y, off], n) => {
-        g.style.transform = off  // in a row, leftwards from the chip's end or the corner
-          ? `translate(${x - n * 16}px, ${y}px)`
-          : `translate(${x + ((n % 3) - 1) * 22}px, ${y - 4 + Math.floor(n / 3) * 24}px)`;
+        const [dx, dy, k] = off ? [corner ? n * step : -n * step, 0, shrink(step)]
+          : slot(n, here.length, room);
+        g.style.transform = `translate(${x + dx}px, ${y + dy}px)` + (k < 1 ? ` scale(${k})` : "");
         const name = g.querySelector("text");
         name.setAttribute("y", n % 2 ? -10 : 17);
         name.style.display = here.length > 2 || off ? "none" : "";

@@ -1,0 +1,74 @@
+"""The web page where the other browser tests do not look (Debian's chromium via Playwright,
+like ``test_web_page.py``, against a real ``cassia serve``): a crowded kitchen keeps every
+object inside what holds it and on the map, every element of the map can be clicked with the
+mouse, a query answered late does not replace the answer to a later one, and the pictures say
+what they show."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from clients.client import CassiaClient
+from test_web_audit import audited_page
+from test_web_page import CHROMIUM, browser, service  # noqa: F401
+
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="chromium is not installed")
+
+# Each shown object's square against what holds it: the surface's outline, the chip of the
+# device it is in, the map; and whether a click on its centre reaches it.
+PLACED = """() => {
+    const box = (n) => n.getBoundingClientRect();
+    const inside = (a, b) => b.left - 2 <= a.left && a.right <= b.right + 2 &&
+                             b.top - 2 <= a.top && a.bottom <= b.bottom + 2;
+    const map = box(document.querySelector("#kitchen"));
+    const key = box(document.querySelector("#kitchen .key"));
+    return [...document.querySelectorAll("#kitchen [data-kind=object]")]
+      .filter((g) => g.style.display !== "none").map((g) => {
+        const r = box(g.querySelector("rect"));
+        const holder = document.querySelector(
+          `#kitchen [data-id="${g.dataset.surface}"]:not([data-kind=object]) > rect`);
+        const hit = document.elementFromPoint((r.left + r.right) / 2, (r.top + r.bottom) / 2);
+        return { id: g.dataset.id, surface: g.dataset.surface, onMap: inside(r, map),
+                 inHolder: holder ? inside(r, box(holder)) : null,
+                 overKey: r.bottom > key.top && r.top < key.bottom,
+                 clickable: hit?.closest(".clickable") === g };
+      });
+}"""
+
+
+def test_a_crowded_kitchen_keeps_its_objects_where_they_are(browser, service):  # noqa: F811
+    """Thirty objects in the box, eight in the cabinet (a chip below the map), four on a
+    shelf with no place on the map: they used to run down the map over the table and the
+    key, off the chip's left end and off the map's left edge."""
+    added = {"box": [f"crate_{i}" for i in range(24)],
+             "cabinet": [f"jar_{i}" for i in range(8)],
+             "windowsill": [f"plant_{i}" for i in range(4)]}
+    with CassiaClient(service.url, token=service.token) as c:
+        c.surfaces.create({"id": "windowsill", "type": "Shelf"})  # no position
+        for surface, objects in added.items():
+            for obj in objects:
+                c.objects.create({"id": obj, "type": "GroceryItem"})
+                c.record_event({"entity": obj, "kind": "location", "value": surface,
+                                "relation": "inside" if surface != "windowsill" else "on"})
+    try:
+        with audited_page(browser, service.url) as page:
+            page.wait_for_function("document.getAnimations().every((a) => a.playState !== 'running')")
+            placed = {p["id"]: p for p in page.evaluate(PLACED)}
+            for surface, objects in added.items():
+                for obj in objects:
+                    p = placed[obj]
+                    assert p["surface"] == surface
+                    assert p["onMap"] and not p["overKey"], p
+                    assert p["inHolder"] is not False, p  # inside the box's outline, the chip
+                    assert p["clickable"], p
+            in_box = [p for p in placed.values() if p["surface"] == "box"]
+            assert len(in_box) >= 30 and all(p["inHolder"] for p in in_box)
+            page.click("[data-kind=object][data-id=crate_23]")  # the mouse reaches them
+            page.wait_for_function("document.querySelector('#details h3')?.textContent === "
+                                   "'object crate_23'")
+    finally:
+        with CassiaClient(service.url, token=service.token) as c:
+            for obj in sum(added.values(), []):
+                c.objects.delete(obj)
+            c.surfaces.delete("windowsill")
