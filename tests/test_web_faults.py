@@ -72,3 +72,26 @@ def test_a_crowded_kitchen_keeps_its_objects_where_they_are(browser, service):  
             for obj in sum(added.values(), []):
                 c.objects.delete(obj)
             c.surfaces.delete("windowsill")
+
+
+# Kitchen elements no point of which a click reaches (sampled on a 21 x 21 grid of each).
+UNREACHABLE = """() => [...document.querySelectorAll("#kitchen .clickable")].filter((g) => {
+    const r = g.getBoundingClientRect();
+    for (let i = 0; i <= 20; i++) for (let j = 0; j <= 20; j++) {
+      const hit = document.elementFromPoint(r.left + r.width * i / 20, r.top + r.height * j / 20);
+      if (hit?.closest(".clickable") === g) return false;
+    }
+    return true;
+  }).map((g) => `${g.dataset.kind}:${g.dataset.id}`)"""
+
+
+def test_every_element_of_the_map_can_be_clicked(browser, service):  # noqa: F811
+    """A cupboard is covered by its shelves, a place by the robot standing on it or the
+    groceries on it: their names open them (they did not take a click)."""
+    with audited_page(browser, service.url) as page:
+        # The fridge is drawn over its one shelf, which the keyboard reaches (Tab, Enter).
+        assert set(page.evaluate(UNREACHABLE)) <= {"surface:fridge_shelf"}
+        for surface in ("left_cupboard", "right_cupboard", "capdi_home"):
+            page.click(f"[data-kind=surface][data-id={surface}] text", timeout=5_000)
+            page.wait_for_function("s => document.querySelector('#details h3')?.textContent "
+                                   "=== `surface ${s}`", arg=surface)
