@@ -95,3 +95,26 @@ def test_every_element_of_the_map_can_be_clicked(browser, service):  # noqa: F81
             page.click(f"[data-kind=surface][data-id={surface}] text", timeout=5_000)
             page.wait_for_function("s => document.querySelector('#details h3')?.textContent "
                                    "=== `surface ${s}`", arg=surface)
+
+
+def test_a_query_answered_late_does_not_replace_a_later_one(browser, service):  # noqa: F811
+    with audited_page(browser, service.url) as page:
+        held = []
+        page.route("**/sparql", lambda route: held.append(route) if not held
+                   else route.continue_())
+        page.fill("#sparql-query", "SELECT ?o WHERE { ?o <http://cassia.dev/ont#mass> ?m }")
+        page.click("#sparql-form button")
+        for _ in range(100):  # bounded: the first query is held back by the route
+            if held:
+                break
+            page.wait_for_timeout(50)
+        page.fill("#sparql-query", "ASK { ?s ?p ?o }")
+        page.click("#sparql-form button")
+        page.wait_for_selector("#sparql-results p.boolean")
+        with page.expect_response("**/sparql"):
+            held[0].continue_()  # the first query's answer comes after the second's
+        page.wait_for_load_state("networkidle")
+        page.evaluate("new Promise((done) => setTimeout(done, 300))")  # its handler has run
+        assert page.inner_text("#sparql-results") == "yes"
+        assert page.locator("#sparql-results table").count() == 0
+        assert page.inner_text("#sparql-status") == ""
