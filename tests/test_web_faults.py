@@ -118,3 +118,30 @@ def test_a_query_answered_late_does_not_replace_a_later_one(browser, service):  
         assert page.inner_text("#sparql-results") == "yes"
         assert page.locator("#sparql-results table").count() == 0
         assert page.inner_text("#sparql-status") == ""
+
+
+def test_the_pictures_say_what_they_show(browser, service):  # noqa: F811
+    """The Gantt chart (one image to a screen reader) and the Φ slice were "Gantt chart" and
+    "Φ slice" whatever they showed."""
+    with audited_page(browser, service.url) as page:
+        label = page.evaluate("""async () => {
+            const { Gantt } = await import("./web/gantt.js");
+            const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
+            new Gantt(svg).draw({ makespan: 208.6, assignments: [
+              { task: "8", robot: "CAPDI", start: 133.6, finish: 178.6 },
+              { task: "9", robot: "M1", start: 178.6, finish: 193.0 },
+              { task: "9", robot: "M2", start: 193.0, finish: 208.6 }] });
+            return svg.getAttribute("aria-label");
+        }""")
+        assert label == "Gantt chart: 2 tasks on CAPDI, M1, M2, makespan 208.6 s"
+        # The slice as the service would answer it, without building the maps here.
+        png = page.screenshot(clip={"x": 0, "y": 0, "width": 8, "height": 8})
+        page.route("**/suitability/M1/slice?*", lambda r: r.fulfill(
+            status=200, body=png, headers={"content-type": "image/png", "X-Slice-Z": "0.825"}))
+        page.route("**/suitability/M1?*", lambda r: r.fulfill(
+            status=202, json={"status": "building", "object": "pasta"}))
+        page.select_option("#suit-agent", "M1")
+        page.click("#suit-build")
+        page.wait_for_selector("#suit-image:not([hidden])")
+        assert page.get_attribute("#suit-image", "alt") == \
+            "Φ of M1 carrying pasta, slice at z = 0.825 m"

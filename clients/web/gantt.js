@@ -45,6 +45,9 @@ export class Gantt {
 
     const byTask = {};
     for (const s of segments) (byTask[s.task] ||= []).push(s);
+    // The chart's text alternative (it is one image to a screen reader): what it shows.
+    this.svg.setAttribute("aria-label", `Gantt chart: ${Object.keys(byTask).length} tasks on ` +
+      `${robots.join(", ") || "no agent"}, makespan ${makespan.toFixed(1)} s`);
     this.bars = {};
     for (const [task, segs] of Object.entries(byTask)) {
       segs.sort((a, b) => a.start - b.start);

@@ -92,7 +92,7 @@ export class SuitabilityViewer {
 
   async show() {
     const seq = ++this.seq;
-    const agent = this.agent.value;
+    const agent = this.agent.value, object = this.object.value;
     this.build.hidden = true;
     try {
       const response = await fetch(`suitability/${encodeURIComponent(agent)}/slice?${this.params({ z: this.z.value })}`,
@@ -119,6 +119,7 @@ export class SuitabilityViewer {
       await this.image.decode();
       this.image.hidden = this.at.hidden = false;
       this.image.dataset.z = response.headers.get("X-Slice-Z");
+      this.image.alt = `Φ of ${agent} carrying ${object}, slice at z = ${this.image.dataset.z} m`;
       this.image.dataset.agent = agent;
       this.status.classList.remove("error");
       this.status.textContent = "";
