@@ -145,3 +145,24 @@ def test_the_pictures_say_what_they_show(browser, service):  # noqa: F811
         page.wait_for_selector("#suit-image:not([hidden])")
         assert page.get_attribute("#suit-image", "alt") == \
             "Φ of M1 carrying pasta, slice at z = 0.825 m"
+
+
+def test_a_long_place_name_does_not_widen_the_details_on_a_phone(browser, service):  # noqa: F811
+    """The move form's list of places was as wide as the longest place's id: on a phone the
+    details panel scrolled sideways to reach it."""
+    long_id = "a_very_long_surface_identifier_" + "z" * 160
+    with CassiaClient(service.url, token=service.token) as c:
+        c.surfaces.create({"id": long_id, "type": "Shelf"})
+    try:
+        with audited_page(browser, service.url, width=375, height=667) as page:
+            page.focus("[data-kind=object][data-id=pasta]")
+            page.keyboard.press("Enter")
+            page.wait_for_selector("#move-to")
+            assert long_id in page.eval_on_selector_all("#move-to option", "os => os.map(o => o.value)")
+            assert page.evaluate("[...document.querySelectorAll('#details, #move-object')]"
+                                 ".every((n) => n.scrollWidth <= n.clientWidth)")
+            panel, select = (page.locator(s).bounding_box() for s in ("#details", "#move-to"))
+            assert select["x"] + select["width"] <= panel["x"] + panel["width"]
+    finally:
+        with CassiaClient(service.url, token=service.token) as c:
+            c.surfaces.delete(long_id)
