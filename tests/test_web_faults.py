@@ -166,3 +166,24 @@ def test_a_long_place_name_does_not_widen_the_details_on_a_phone(browser, servic
     finally:
         with CassiaClient(service.url, token=service.token) as c:
             c.surfaces.delete(long_id)
+
+
+def test_a_keyboard_user_can_pass_the_maps_elements(browser, service):  # noqa: F811
+    """Each element of the map is a Tab stop (about forty in the seeded kitchen, hundreds in
+    a full one): a link, shown when focused, goes past them to the services."""
+    with audited_page(browser, service.url) as page:
+        stops = page.locator("#kitchen [tabindex='0']").count()
+        page.focus("#token")
+        for _ in range(6):  # bounded: the link follows the header's four controls
+            page.keyboard.press("Tab")
+            if page.evaluate("document.activeElement.classList.contains('skip')"):
+                break
+        link = page.locator("a.skip")
+        assert page.evaluate("document.activeElement === document.querySelector('a.skip')")
+        box = link.bounding_box()
+        assert box and box["width"] > 0 and box["x"] >= 0  # in sight while it has the focus
+        page.keyboard.press("Enter")
+        page.keyboard.press("Tab")
+        assert page.evaluate("document.activeElement.closest('#services') !== null")
+        assert page.evaluate("document.activeElement.textContent") == "Request"
+        assert stops > 30  # what it passed
