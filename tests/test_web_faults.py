@@ -187,3 +187,59 @@ def test_a_keyboard_user_can_pass_the_maps_elements(browser, service):  # noqa: 
         assert page.evaluate("document.activeElement.closest('#services') !== null")
         assert page.evaluate("document.activeElement.textContent") == "Request"
         assert stops > 30  # what it passed
+
+
+# Text whose contrast with what is behind it is under WCAG's AA minimum (4.5:1; 3:1 for
+# large text): [tag, text, ratio]. Behind a HTML text is the nearest opaque background, behind
+# an SVG text the shape under its centre (so the page must be tall enough to show it all).
+LOW_CONTRAST = """() => {
+  const rgb = (s) => (s.match(/[\\d.]+/g) || []).map(Number);
+  const solid = (c) => c.length === 3 || (c.length === 4 && c[3] > 0.5);
+  const lum = (c) => c.slice(0, 3).map((v) => (v /= 255) <= 0.03928 ? v / 12.92 : ((v + 0.055) / 1.055) ** 2.4)
+    .reduce((a, v, i) => a + v * [0.2126, 0.7152, 0.0722][i], 0);
+  const ratio = (a, b) => { const [x, y] = [lum(a), lum(b)]; return (Math.max(x, y) + 0.05) / (Math.min(x, y) + 0.05); };
+  const behind = (el) => {
+    if (el instanceof SVGElement) {
+      const r = el.getBoundingClientRect();
+      const shape = document.elementsFromPoint(r.left + r.width / 2, r.top + r.height / 2).find((n) =>
+        n instanceof SVGGeometryElement && !(n instanceof SVGTextElement) &&
+        solid(rgb(getComputedStyle(n).fill)) && +getComputedStyle(n).fillOpacity > 0.5);
+      return shape ? rgb(getComputedStyle(shape).fill) : [255, 255, 255];
+    }
+    for (let n = el; n; n = n.parentElement) {
+      const c = rgb(getComputedStyle(n).backgroundColor);
+      if (solid(c)) return c;
+    }
+    return [255, 255, 255];
+  };
+  const low = [], walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  for (let t; (t = walker.nextNode());) {
+    const el = t.parentElement, style = getComputedStyle(el);
+    if (!t.textContent.trim() || !el.getBoundingClientRect().width || style.display === "none") continue;
+    const c = ratio(rgb(el instanceof SVGElement ? style.fill : style.color), behind(el));
+    const size = parseFloat(style.fontSize), large = size >= 24 || (+style.fontWeight >= 700 && size >= 18.66);
+    if (c < (large ? 3 : 4.5)) low.push([el.tagName, t.textContent.trim().slice(0, 30), +c.toFixed(2)]);
+  }
+  return low;
+}"""
+
+
+def test_text_is_readable_against_what_is_behind_it(browser, service):  # noqa: F811
+    """Hints, states and the Gantt's axis (#777 on white: 4.48:1), errors (#c8553d: 4.35:1),
+    robots' and devices' names (white on #3a9d5d: 3.41:1) and the box's names (3.25:1) were
+    under WCAG AA's 4.5:1."""
+    with audited_page(browser, service.url, height=2400) as page:
+        page.click("[data-kind=actor][data-id=M2]")
+        page.click("#toggle-availability")  # no token: refused, an error line
+        page.wait_for_selector("#details .error")
+        page.evaluate("""async () => {
+            const { Gantt } = await import("./web/gantt.js");
+            const gantt = new Gantt(document.querySelector("#gantt"));
+            gantt.draw({ makespan: 90, assignments: ["done", "failed", "running", "planned"].map(
+              (task, i) => ({ task, robot: `M${i}`, start: 10 * i, finish: 10 * i + 40 })) });
+            for (const state of ["done", "failed", "running"]) gantt.mark(state, state);
+        }""")
+        assert page.evaluate(LOW_CONTRAST) == []
+        # what was measured: the names on the robots, the error, the bars' names
+        assert page.locator("#kitchen .robot text").count() == 4
+        assert page.locator("#gantt .bar text").count() == 4
