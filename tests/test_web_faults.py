@@ -9,7 +9,10 @@ from pathlib import Path
 
 import pytest
 
+import service_process
 from clients.client import CassiaClient
+from service_process import seeded_copy
+from test_clients_support import Service
 from test_web_audit import audited_page
 from test_web_page import CHROMIUM, browser, service  # noqa: F401
 
@@ -243,3 +246,36 @@ def test_text_is_readable_against_what_is_behind_it(browser, service):  # noqa: 
         # what was measured: the names on the robots, the error, the bars' names
         assert page.locator("#kitchen .robot text").count() == 4
         assert page.locator("#gantt .bar text").count() == 4
+
+
+@pytest.fixture
+def own_service(tmp_path_factory):
+    """A service of its own, to kill and start again."""
+    work = tmp_path_factory.mktemp("web-faults")
+    svc = Service(seeded_copy(tmp_path_factory.getbasetemp(), work / "data"), work / "serve.log")
+    svc.start()
+    try:
+        yield svc
+    finally:
+        svc.stop()
+
+
+def test_a_page_left_open_says_the_service_is_gone_and_recovers(browser, own_service,  # noqa: F811
+                                                                 monkeypatch):
+    """Killed and started again while the page was open and idle: the page said nothing,
+    and went on showing what it had read before."""
+    with audited_page(browser, own_service.url) as page:
+        assert page.locator("#connection").is_hidden()
+        with CassiaClient(own_service.url, token=own_service.token) as c:  # the page is stale
+            c.record_event({"entity": "pasta", "kind": "location", "value": "table",
+                            "relation": "on"})
+        port = int(own_service.url.rsplit(":", 1)[1])
+        own_service.kill()
+        page.wait_for_selector("#connection:not([hidden])", timeout=20_000)
+        assert "not answering" in page.inner_text("#connection")
+        assert page.get_attribute("#connection", "role") == "status"  # read out
+        monkeypatch.setattr(service_process, "free_port", lambda: port)  # the same address
+        own_service.start()
+        page.wait_for_selector("#connection", state="hidden", timeout=30_000)
+        page.wait_for_function("document.querySelector('[data-kind=object][data-id=pasta]')"
+                               ".dataset.surface === 'table'")  # what is true now, no reload

@@ -7,7 +7,7 @@ import { describe, setToken, token } from "./api.js";
 import { load } from "./details.js";
 import { $, status } from "./dom.js";
 import { resume } from "./execution.js";
-import { loadServices } from "./services.js";
+import { loadServices, refreshAll } from "./services.js";
 import { sparqlBox } from "./sparql.js";
 import { SuitabilityViewer } from "./suitability.js";
 
@@ -35,6 +35,20 @@ const loadSuitability = () => new SuitabilityViewer($("#suitability")).start();
 // ---- SPARQL (clients/web/sparql.js) ----
 sparqlBox($("#sparql-form"), $("#sparql-query"), $("#sparql-results"),
           (text, error) => status("#sparql-status", text, error));
+
+// ---- the connection ----
+// Asked every few seconds: a page left open says when the service is not answering, and once
+// it answers again (restarted, say, or written to by others meanwhile) shows what is true now.
+const HEALTH_EVERY_MS = 5000;
+let answering = true;
+setInterval(async () => {
+  const ok = await fetch("health", { cache: "no-store" }).then((r) => r.ok, () => false);
+  if (ok === answering) return;
+  answering = ok;
+  $("#connection").hidden = ok;
+  $("#connection").textContent = ok ? "" : "The service is not answering: asking again every 5 s…";
+  if (ok) refreshAll();
+}, HEALTH_EVERY_MS);
 
 // ---- start ----
 showToken();

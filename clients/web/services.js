@@ -12,8 +12,9 @@ let acted = null; // data-focus key of the offer or proposal button used last (s
 document.addEventListener("click", (e) => { acted = e.target.closest?.("[data-focus]")?.dataset.focus ?? null; }, true);
 document.addEventListener("focusin", (e) => { if (!e.target.closest?.("[data-focus], [data-focus-item]")) acted = null; });
 
-// After a write the service refused (409: the page was out of date), show what is true now.
-function refreshAll() {
+// After a write the service refused (409: the page was out of date), or once it answers again
+// after a while unreachable, show what is true now.
+export function refreshAll() {
   return Promise.all([refreshState(), loadServices(), following ? null : resume()]).catch(() => {});
 }
 
