@@ -279,3 +279,30 @@ def test_a_page_left_open_says_the_service_is_gone_and_recovers(browser, own_ser
         page.wait_for_selector("#connection", state="hidden", timeout=30_000)
         page.wait_for_function("document.querySelector('[data-kind=object][data-id=pasta]')"
                                ".dataset.surface === 'table'")  # what is true now, no reload
+
+
+def test_a_page_that_could_not_load_its_data_loads_it_once_the_service_answers(
+        browser, service):  # noqa: F811
+    """The service stopped answering between the page and its data: the page said so and
+    stayed empty until reloaded by hand."""
+    context = browser.new_context(viewport={"width": 1280, "height": 1100})
+    page = context.new_page()
+    page.set_default_timeout(60_000)
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    try:
+        for path in ("**/state", "**/health"):
+            page.route(path, lambda route: route.abort())
+        page.goto(service.url + "/")
+        page.wait_for_selector("body[data-ready=error]")
+        assert "could not be reached" in page.inner_text("#request-status")
+        page.wait_for_selector("#connection:not([hidden])", timeout=20_000)
+        page.unroute("**/state")
+        page.unroute("**/health")  # the service answers again
+        page.wait_for_selector("body[data-ready=yes]", timeout=30_000)
+        assert page.locator("#connection").is_hidden()
+        assert page.locator("[data-kind=object][data-id=pasta]").count() == 1
+        assert "error" not in (page.get_attribute("#request-status", "class") or "").split()
+    finally:
+        context.close()
+    assert errors == []

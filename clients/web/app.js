@@ -36,6 +36,15 @@ const loadSuitability = () => new SuitabilityViewer($("#suitability")).start();
 sparqlBox($("#sparql-form"), $("#sparql-query"), $("#sparql-results"),
           (text, error) => status("#sparql-status", text, error));
 
+// ---- start: read everything (again once the service answers, if it did not at first) ----
+function start() {
+  return Promise.all([load(), loadServices(), loadSuitability()])
+    .then(() => resume().catch((e) =>
+      status("#request-status", `could not look for a running execution: ${describe(e)}`, true)))
+    .then(() => document.body.dataset.ready = "yes")
+    .catch((e) => { document.body.dataset.ready = "error"; status("#request-status", describe(e), true); });
+}
+
 // ---- the connection ----
 // Asked every few seconds: a page left open says when the service is not answering, and once
 // it answers again (restarted, say, or written to by others meanwhile) shows what is true now.
@@ -47,13 +56,11 @@ setInterval(async () => {
   answering = ok;
   $("#connection").hidden = ok;
   $("#connection").textContent = ok ? "" : "The service is not answering: asking again every 5 s…";
-  if (ok) refreshAll();
+  if (!ok) return;
+  if (document.body.dataset.ready !== "error") return refreshAll();
+  status("#request-status", "");
+  start();
 }, HEALTH_EVERY_MS);
 
-// ---- start ----
 showToken();
-Promise.all([load(), loadServices(), loadSuitability()])
-  .then(() => resume().catch((e) =>
-    status("#request-status", `could not look for a running execution: ${describe(e)}`, true)))
-  .then(() => document.body.dataset.ready = "yes")
-  .catch((e) => { document.body.dataset.ready = "error"; status("#request-status", describe(e), true); });
+start();
