@@ -306,3 +306,16 @@ def test_a_page_that_could_not_load_its_data_loads_it_once_the_service_answers(
     finally:
         context.close()
     assert errors == []
+
+
+def test_objects_jump_for_a_user_who_asks_for_less_motion(browser, service):  # noqa: F811
+    """The objects glide to where a task put them; with the system's reduced motion setting
+    they glided all the same."""
+    with audited_page(browser, service.url) as page:
+        move = ("async (s) => { const { kitchen } = await import('./web/details.js'); "
+                "kitchen.moveObject('pasta', s); return document.getAnimations().length; }")
+        assert page.evaluate(move, "table") > 0  # what is checked: the move is animated
+        page.emulate_media(reduced_motion="reduce")
+        assert page.evaluate(move, "left_cupboard_lower") == 0
+        assert page.get_attribute("[data-kind=object][data-id=pasta]", "data-surface") == \
+            "left_cupboard_lower"
