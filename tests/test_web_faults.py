@@ -1,8 +1,10 @@
 """The web page where the other browser tests do not look (Debian's chromium via Playwright,
 like ``test_web_page.py``, against a real ``cassia serve``): a crowded kitchen keeps every
-object inside what holds it and on the map, every element of the map can be clicked with the
-mouse, a query answered late does not replace the answer to a later one, and the pictures say
-what they show."""
+object inside what holds it and on the map; every element of the map takes a mouse click; a
+query answered late does not replace the answer to a later one; the pictures say what they
+show; a long place id does not widen the details on a phone; a keyboard user can pass the
+map's elements; text is readable (WCAG AA contrast); a page left open says when the service
+is gone and recovers without a reload; reduced motion is honoured."""
 from __future__ import annotations
 
 from pathlib import Path
