@@ -7,7 +7,8 @@ item and its agents' arm links (past the base column, which stands on its mount)
 checked for contacts with the static furniture (the fridge's door too, for items; arms do
 not collide with the door, see :class:`simulator.world.Kitchen`). Contact points are the
 step's own (``getContactPoints``: no extra collision query), so the check costs little and
-changes nothing in the run. Per task, the deepest penetration is kept on its record
+changes nothing in the run; CAPDI's base, static as the furniture is (no contacts), is
+measured by distance to the parts it overlaps. Per task, the deepest penetration is kept on its record
 (:attr:`simulator.results.TaskRecord.penetration`); it does not fail the task (the item's
 place and posture decide that), it makes the run's record say what happened on the way.
 """
@@ -48,6 +49,22 @@ class FurnitureWatch:
         for agent, tid in owner.items():
             if tid in active:
                 self._contacts(records[tid], now, k.robots[agent], agent, self._arm_parts)
+                if k.mounts[agent].mobile and k.capdi_base is not None:
+                    self._base(records[tid], now, agent)
+
+    def _base(self, rec: TaskRecord, now: float, agent: str) -> None:
+        """CAPDI's base: static, as the furniture is, so the physics makes no contacts
+        between them; measured by distance to the parts its box overlaps (few: one AABB
+        query)."""
+        k = self.kitchen
+        lo, hi = p.getAABB(k.capdi_base, physicsClientId=k.cid)
+        for body, _ in p.getOverlappingObjects(lo, hi, physicsClientId=k.cid) or ():
+            part = self._arm_parts.get(body)
+            if part is None:
+                continue
+            for c in p.getClosestPoints(k.capdi_base, body, 0.0, physicsClientId=k.cid):
+                if -c[8] > TOLERANCE:
+                    note(rec, now, part, f"{agent} base", -c[8])
 
     def _contacts(self, rec: TaskRecord, now: float, body: int, who: str,
                   parts: Mapping[int, str]) -> None:
