@@ -7,7 +7,9 @@ or the fridge's wall (measured by :mod:`simulator.penetration`: in the paper run
 10 cm). Here such a move is checked against the furniture and, if it comes too close,
 replaced by a path around it: RRT-connect in joint space (seeded, so runs stay
 deterministic), shortened afterwards. No path: MotionError naming the part of the furniture
-in the way; the task fails saying so.
+in the way; the task fails saying so. The Cartesian legs (ways in, lifts, detours around
+items) and CAPDI's drives, which must go where they go, are only checked (:func:`blocked`,
+:func:`drive_blocked`).
 
 The check is geometry only (no pybullet query, nothing in the world moves): the furniture
 is axis-aligned boxes (the fridge's door as it stands when planning); each arm link is the
@@ -47,7 +49,8 @@ CHUNK = 16           # configurations checked at once
 class Scene:
     """The furniture as one agent (holding ``obj``, or nothing) sees it while planning."""
 
-    def __init__(self, kitchen: Kitchen, agent: str, obj: str | None = None) -> None:
+    def __init__(self, kitchen: Kitchen, agent: str, obj: str | None = None,
+                 bases: np.ndarray | None = None) -> None:
         self.agent, self.obj = agent, obj
         mount = kitchen.mounts[agent]
         self.model = mount.model
@@ -70,12 +73,14 @@ class Scene:
             door.append(body == kitchen.door)
         spec = kitchen.specs[obj] if obj is not None else None
         self.item = None if spec is None else (spec.radius, spec.height / 2)
-        # only what the arm (and what it holds) can get to: fewer boxes, faster checks
+        # only what the arm (and what it holds) can get to from its base (from any of
+        # ``bases``, for a drive): fewer boxes, faster checks
         lo, hi = np.array(lo, float), np.array(hi, float)
-        gap = np.maximum(np.maximum(lo - self.T[:3, 3], self.T[:3, 3] - hi), 0.0)
+        at = np.atleast_2d(self.T[:3, 3] if bases is None else np.asarray(bases, float))
+        gap = np.maximum(np.maximum(lo[None] - at[:, None], at[:, None] - hi[None]), 0.0)
         spread = self.model.reach + LINK_RADIUS + MARGIN + (
             0.0 if spec is None else spec.radius + spec.height / 2 + SAG)
-        keep = np.linalg.norm(gap, axis=1) <= spread
+        keep = np.linalg.norm(gap, axis=2).min(axis=0) <= spread
         self.lo, self.hi = lo[keep], hi[keep]
         self.names = [n for n, k in zip(names, keep) if k]
         self.arm_ignores = np.array(door)[keep]
@@ -83,9 +88,23 @@ class Scene:
     def clearance(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per configuration (N, dof): the smallest distance (m; negative: inside) from the
         arm and the held item to the furniture, and the index of the part it is to."""
+        d = self.distances(qs)
+        return d.min(axis=1), d.argmin(axis=1)
+
+    def distances(self, qs: np.ndarray, T: np.ndarray | None = None) -> np.ndarray:
+        """(N, parts): per configuration, the distance (m; negative: inside) from the arm
+        and the held item to each part; with the base at ``T`` (N, 4, 4: a drive) if
+        given, else where it is."""
+        arm, item = self.apart(qs, T)
+        return arm if item is None else np.minimum(arm, item)
+
+    def apart(self, qs: np.ndarray,
+              T: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`distances` of the arm and of the held item (None: nothing held)."""
         qs = np.atleast_2d(qs)
         F = self.model.frames(qs)                               # (N, n+1, 4, 4) base frame
-        origins = F[:, :, :3, 3] @ self.T[:3, :3].T + self.T[:3, 3]
+        T = np.broadcast_to(self.T, (len(qs), 4, 4)) if T is None else T
+        origins = np.einsum("nij,nkj->nki", T[:, :3, :3], F[:, :, :3, 3]) + T[:, None, :3, 3]
         t = np.linspace(0.0, 1.0, LINK_SAMPLES)[None, None, :, None]
         a, b = origins[:, 1:-1, None, :], origins[:, 2:, None, :]
         pts = (a + (b - a) * t).reshape(len(qs), -1, 3)          # links 2..n
@@ -94,19 +113,19 @@ class Scene:
         d = np.linalg.norm(gap, axis=-1) - LINK_RADIUS           # (N, P, B)
         d[:, :, self.arm_ignores] = np.inf
         d = d.min(axis=1)                                        # (N, B)
-        if self.item is not None:
-            r, h = self.item
-            c = origins[:, -1, :] - np.array([0.0, 0.0, SAG])
-            gxy = np.maximum(np.maximum(self.lo[:, :2] - c[:, None, :2],
-                                        c[:, None, :2] - self.hi[:, :2]), 0.0)
-            dxy = np.linalg.norm(gxy, axis=-1) - r
-            dz = np.maximum(self.lo[:, 2] - (c[:, None, 2] + h),
-                            (c[:, None, 2] - h) - self.hi[:, 2])
-            both = (dxy > 0) & (dz > 0)
-            di = np.where(both, np.hypot(np.maximum(dxy, 0), np.maximum(dz, 0)),
-                          np.maximum(dxy, dz))
-            d = np.minimum(d, di)
-        return d.min(axis=1), d.argmin(axis=1)
+        if self.item is None:
+            return d, None
+        r, h = self.item
+        c = origins[:, -1, :] - np.array([0.0, 0.0, SAG])
+        gxy = np.maximum(np.maximum(self.lo[:, :2] - c[:, None, :2],
+                                    c[:, None, :2] - self.hi[:, :2]), 0.0)
+        dxy = np.linalg.norm(gxy, axis=-1) - r
+        dz = np.maximum(self.lo[:, 2] - (c[:, None, 2] + h),
+                        (c[:, None, 2] - h) - self.hi[:, 2])
+        both = (dxy > 0) & (dz > 0)
+        di = np.where(both, np.hypot(np.maximum(dxy, 0), np.maximum(dz, 0)),
+                      np.maximum(dxy, dz))
+        return d, di
 
     def dense(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
         """Configurations from qa to qb (both included), JOINT_STEP apart at most."""
@@ -213,14 +232,51 @@ def _shorten(scene: Scene, path: list[np.ndarray], floor: float) -> list[np.ndar
     return path
 
 
-def arm_blocked(kitchen: Kitchen, agent: str, qs: list[np.ndarray]) -> str:
-    """The part of the furniture the arm (alone) goes more than ENDPOINT_TOLERANCE into
-    moving through keyframes ``qs`` ('' if none): for Cartesian legs, which must go where
-    they go (into a shelf, down to the table), so no margin is asked for."""
-    scene = Scene(kitchen, agent)
+def blocked(kitchen: Kitchen, agent: str, qs: list[np.ndarray], obj: str | None = None) -> str:
+    """The part of the furniture the arm, and the item it holds (``obj``), go more than
+    ENDPOINT_TOLERANCE into moving through keyframes ``qs`` ('' if none): for Cartesian
+    legs, which must go where they go (into a shelf, down to the table), so no margin is
+    asked for. An item may be as deep in a part as at either end and no deeper: it stands
+    on its surface as it is lifted off it or set down (it hangs SAG low in the model)."""
+    scene = Scene(kitchen, agent, obj)
     dense = np.concatenate([scene.dense(a, b) for a, b in zip(qs, qs[1:])] or [np.array(qs)])
-    d, part = scene.clearance(dense)
-    return "" if d.min() >= -ENDPOINT_TOLERANCE else scene.names[part[d.argmin()]]
+    arm, item = scene.apart(dense)
+    over = -ENDPOINT_TOLERANCE - arm                         # (N, parts): > 0 goes in
+    if item is not None:
+        allowed = np.minimum(np.minimum(item[0], item[-1]), 0.0) - ENDPOINT_TOLERANCE
+        over = np.maximum(over, allowed - item)
+    if over.max() <= 0:
+        return ""
+    return scene.names[int(np.unravel_index(over.argmax(), over.shape)[1])]
+
+
+def drive_blocked(kitchen: Kitchen, agent: str, bases: np.ndarray, obj: str | None = None) -> str:
+    """The part of the furniture a mobile ``agent`` drives into ('' if none): its base's
+    box, its arm as it is now and the item it holds (``obj``), at each of ``bases`` (arm
+    base positions along the drive, a few cm apart), more than ENDPOINT_TOLERANCE deep.
+    The base ignores the fridge's door, as the arm does (:class:`simulator.world.Kitchen`)."""
+    bases = np.atleast_2d(np.asarray(bases, float))
+    scene = Scene(kitchen, agent, obj, bases)
+    T = np.repeat(kitchen.base_transform(agent)[None], len(bases), axis=0)
+    T[:, :3, 3] = bases
+    d = scene.distances(np.repeat(kitchen.arm_q(agent)[None], len(bases), axis=0), T)
+    body = kitchen.capdi_base
+    if body is not None:
+        cid = kitchen.cid
+        half = np.asarray(p.getCollisionShapeData(body, -1, physicsClientId=cid)[0][3]) / 2
+        offset = (np.asarray(p.getBasePositionAndOrientation(body, physicsClientId=cid)[0])
+                  - np.asarray(kitchen.base_xyz[agent], float))
+        c = bases + offset
+        lo, hi = c - half, c + half                             # (N, 3)
+        # boxes apart: the distance between them; overlapping: minus the least overlap
+        gap = np.maximum(scene.lo[None] - hi[:, None], lo[:, None] - scene.hi[None])
+        base = np.where((gap > 0).any(axis=2), np.linalg.norm(np.maximum(gap, 0), axis=2),
+                        gap.max(axis=2))
+        base[:, scene.arm_ignores] = np.inf
+        d = np.minimum(d, base)
+    if d.min() >= -ENDPOINT_TOLERANCE:
+        return ""
+    return scene.names[int(np.unravel_index(d.argmin(), d.shape)[1])]
 
 
 def tool_points(kitchen: Kitchen, agent: str, qs: list[np.ndarray]) -> np.ndarray:

@@ -2,7 +2,8 @@
 path that does not.
 
 The items are the obstacles the arms' motions must respect (arm links pass through them,
-see :mod:`simulator.world`; furniture is kept away by the reach layout). Items standing on
+see :mod:`simulator.world`; a detour is also checked against the furniture, by
+:func:`simulator.carry_paths.blocked`, where it is chosen: :mod:`simulator.manipulation`). Items standing on
 a surface count, and so do the places where running tasks will put their items down
 (``kitchen.reserved``, set by the executor), so a carry planned before a neighbour's item
 arrives still passes over it.

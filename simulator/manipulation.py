@@ -7,9 +7,12 @@ and into the pick/place approaches, with a joint-space crossing in between; if t
 another item (standing, or about to be put down by a running task), along the lowest clear
 path the arm can follow (:mod:`simulator.clearance`). The arm and the item keep clear of the
 furniture: the joint-space moves go around it, the ways in are on an IK branch that does
-(:mod:`simulator.ways_in`, :mod:`simulator.carry_paths`), and the hand leaves a place the way
-it came in. CAPDI, its hand tucked over its base, first drives along its path to a base pose
-that reaches the item, then to one that reaches the place.
+(:mod:`simulator.ways_in`, :mod:`simulator.carry_paths`), the lift out of the pick (off a
+shelf: raised first) and a detour around the items are checked with the item, and the hand
+leaves a place the way it came in. CAPDI, its hand tucked over its base, first drives along
+its path to a base pose that reaches the item, then to one that reaches the place; a drive
+that would take its base, arm or item into the furniture is not made (the task fails
+naming the part).
 """
 from __future__ import annotations
 
@@ -104,7 +107,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         # it drives with its hand over its base (at rest, out ahead, it swept through the tap)
         yield from _tuck(kitchen, agent)
         base = _mobile_base_for(kitchen, agent, pick, pick_ax)
-        yield from motion.drive(kitchen, agent, motion.PathPolyline(mount.path).locate(base), speed)
+        yield from ways_in.drive_clear(kitchen, agent, base, speed)
     down = motion.line(motion.entry_point(pick, pick_ax), pick)
     # solved backwards from a verified grasp, then played forwards
     qs = ways_in.way_in(kitchen, agent, down, pick, pick_ax, kitchen.arm_q(agent))
@@ -116,15 +119,15 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         if mount.mobile:
             # lift a little (the arm is low: the full entry height may be out of its reach),
             # drive to a base pose that reaches the place, then go in from where the hand is
-            up = motion.line(pick, pick - np.asarray(pick_ax) * 0.05)
-            yield from motion.move_joints(kitchen, agent, motion.ik_chain(
-                kitchen, agent, up, np.tile(pick_ax, (len(up), 1)), kitchen.arm_q(agent),
-                ways_in.near(up, pick)), up)
+            up = ways_in.pick_leg(pick, pick_ax, 0.05)
+            q_up = motion.ik_chain(kitchen, agent, up, np.tile(pick_ax, (len(up), 1)),
+                                   kitchen.arm_q(agent), ways_in.near(up, pick))
+            _check_leg(kitchen, agent, obj, [kitchen.arm_q(agent)] + q_up)
+            yield from motion.move_joints(kitchen, agent, q_up, up)
             grip.hold_level(kitchen, obj)
             yield from _tuck(kitchen, agent, obj)
             base = _mobile_base_for(kitchen, agent, place, place_ax)
-            yield from motion.drive(kitchen, agent,
-                                    motion.PathPolyline(mount.path).locate(base), speed)
+            yield from ways_in.drive_clear(kitchen, agent, base, speed, obj)
             here = kitchen.tool_pose(agent)[:3, 3]
             leg = ways_in.place_leg(place, place_ax)
             first = motion.line(here, leg[0])
@@ -133,6 +136,10 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
             pick = here
         else:
             pts, split = _carry_split(kitchen, obj, pick, pick_ax, place, place_ax)
+            if abs(pick_ax[2]) < 0.5:  # off a shelf: raised first (its crossing starts out)
+                head = ways_in.pick_leg(pick, pick_ax)
+                pts = np.concatenate([head, pts[split[0] + 1:]])
+                split = (len(head) - 1, split[1] + len(head) - 1 - split[0])
             if abs(place_ax[2]) < 0.5:  # into a shelf (its crossing ends at the entry point)
                 pts = np.concatenate([pts[:split[1]], ways_in.place_leg(place, place_ax)])
         qs, pts, k = _plan_carry(kitchen, agent, obj, pts, split, pick, pick_ax, place,
@@ -144,7 +151,7 @@ def pick_and_place(kitchen: Kitchen, agent: str, obj: str, place: np.ndarray,
         grip.release(kitchen, cid)
         raise
     # out of the pick along its approach, then held upright (CAPDI's already is)
-    lift = 0 if mount.mobile else min(k, len(motion.line(pick, motion.entry_point(pick, pick_ax))))
+    lift = 0 if mount.mobile else min(k, len(ways_in.pick_leg(pick, pick_ax)))
     yield from motion.move_joints(kitchen, agent, qs[:lift], pts[:lift])
     if not mount.mobile:
         grip.hold_level(kitchen, obj)
@@ -217,10 +224,22 @@ def _clear_of_items(kitchen: Kitchen, agent: str, obj: str, planned, pick, pick_
         except MotionError:
             continue
         steps = np.abs(np.diff(np.array([kitchen.arm_q(agent)] + qs), axis=0)).max(axis=1)
-        if steps.max() < MAX_JOINT_STEP and not clearance.collisions(kitchen, obj, pts, legs):
+        # nor the furniture (the tap stands among the table's slots)
+        if (steps.max() < MAX_JOINT_STEP and not clearance.collisions(kitchen, obj, pts, legs)
+                and not carry_paths.blocked(kitchen, agent, qs, obj)):
             return qs, pts, len(qs)
     log.append(("no_clear_path", agent, obj))
     return planned
+
+
+def _check_leg(kitchen: Kitchen, agent: str, obj: str, qs: list[np.ndarray],
+               doing: str = "lifting the {} out") -> None:
+    """MotionError naming the part if moving ``obj`` through keyframes ``qs`` (a Cartesian
+    leg: out of the pick, into the place) takes the arm or the item into the furniture."""
+    part = carry_paths.blocked(kitchen, agent, qs, obj)
+    if part:
+        raise MotionError(f"{agent}: {doing.format(obj)} would take its arm or the {obj} "
+                          f"into the {part}")
 
 
 def _plan_carry(kitchen: Kitchen, agent: str, obj: str, pts: np.ndarray,
@@ -235,9 +254,7 @@ def _plan_carry(kitchen: Kitchen, agent: str, obj: str, pts: np.ndarray,
     q_head = [kitchen.arm_q(agent)] if i_a2 == 0 else motion.ik_chain(
         kitchen, agent, head, np.tile(pick_ax, (len(head), 1)), kitchen.arm_q(agent),
         ways_in.near(head, pick))
-    blocked = carry_paths.arm_blocked(kitchen, agent, q_head)
-    if blocked:
-        raise MotionError(f"{agent}: its arm would go into the {blocked} lifting the item")
+    _check_leg(kitchen, agent, obj, q_head)
     # into a shelf: raised less, down to level with the place, where the arm cannot reach
     # the raised way in
     rise = ways_in.SHELF_RISE
@@ -251,6 +268,14 @@ def _plan_carry(kitchen: Kitchen, agent: str, obj: str, pts: np.ndarray,
         except MotionError:
             if n == len(rises) - 1:
                 raise
+    short = motion.line(motion.entry_point(place, place_ax), place)
+    if (abs(place_ax[2]) > 0.5 and len(tail) > len(short)
+            and carry_paths.blocked(kitchen, agent, q_tail, obj)):
+        # coming down to the entry point on the way in took the pasta into the tap: the
+        # crossing, which goes around the furniture, goes on to the entry point instead
+        tail = short
+        q_tail = ways_in.way_in(kitchen, agent, tail, place, place_ax, q_head[-1])
+    _check_leg(kitchen, agent, obj, q_tail, "setting the {} down")
     # in joint space, clear of the furniture (a straight move swung items into cupboards)
     q_mid, p_mid = ways_in.dense(kitchen, agent, carry_paths.plan(kitchen, agent, q_head[-1],
                                                            q_tail[0], obj))

@@ -1,8 +1,9 @@
 """The Cartesian ways into a grasp or a place and the joint-space moves between them, kept
-clear of the furniture (:mod:`simulator.carry_paths`) for :mod:`simulator.manipulation`:
-a way in is solved backwards from a verified configuration at its end, on another IK branch
-where the nearest one takes the arm into the furniture; a shelf is entered raised and the
-item set down at its slot (it hangs in its grasp and caught shelves' front edges).
+clear of the furniture (:mod:`simulator.carry_paths`) for :mod:`simulator.manipulation`, and
+CAPDI's drives, checked against it: a way in is solved backwards from a verified
+configuration at its end, on another IK branch where the nearest one takes the arm into the
+furniture; a shelf is entered raised and the item set down at its slot (it hangs in its
+grasp and caught shelves' front edges), and left raised first.
 """
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from simulator import ik, motion
-from simulator.carry_paths import arm_blocked, plan, tool_points
+from simulator import carry_paths, ik, motion
+from simulator.carry_paths import plan, tool_points
 from simulator.motion import MotionError
 from simulator.world import Kitchen
 
@@ -27,6 +28,26 @@ def move_clear(kitchen: Kitchen, agent: str, q: np.ndarray,
     else:
         yield from motion.move_joints(kitchen, agent,
                                       *dense(kitchen, agent, [kitchen.arm_q(agent)] + qs))
+
+
+def drive_clear(kitchen: Kitchen, agent: str, base: np.ndarray, speed: float,
+                obj: str | None = None) -> Iterator[None]:
+    """Drive to ``base`` (tucked, holding ``obj`` if given) after checking that the base,
+    the arm and the item keep clear of the furniture all the way; MotionError naming the
+    part if not (the path is the only one there is)."""
+    path = motion.PathPolyline(kitchen.mounts[agent].path)
+    s0, s1 = path.locate(kitchen.base_xyz[agent]), path.locate(base)
+    n = max(1, int(np.ceil(abs(s1 - s0) / DRIVE_CHECK_STEP)))
+    part = carry_paths.drive_blocked(
+        kitchen, agent, np.array([path.point(s) for s in np.linspace(s0, s1, n + 1)]), obj)
+    if part:
+        what = f"{agent} holding the {obj}" if obj else agent
+        raise MotionError(f"{what}: driving to {np.round(base, 3).tolist()} would go into "
+                          f"the {part}")
+    yield from motion.drive(kitchen, agent, s1, speed)
+
+
+DRIVE_CHECK_STEP = 0.02  # m of path between the base poses a drive is checked at
 
 
 def dense(kitchen: Kitchen, agent: str, qs: list[np.ndarray]) -> tuple[list, np.ndarray]:
@@ -57,6 +78,20 @@ def place_leg(place: np.ndarray, place_ax, rise: float = SHELF_RISE) -> np.ndarr
     return np.concatenate([motion.line(b + up, place + up), motion.line(place + up, place)[1:]])
 
 
+def pick_leg(pick: np.ndarray, pick_ax, out: float | None = None,
+             rise: float = SHELF_RISE) -> np.ndarray:
+    """The hand's way out of a grasp, ``out`` m back along its approach (default: to its
+    entry point): top-down straight up; off a shelf ``rise`` up first, then out (slid out
+    at its height, the item dragged along the shelf and, hanging in its grasp, ended the
+    way out in the shelf's front edge: the carry on from there could not start)."""
+    a = np.asarray(pick_ax, float)
+    far = motion.entry_point(pick, a) if out is None else pick - a * out
+    if abs(a[2]) > 0.5:
+        return motion.line(pick, far)
+    up = np.array([0.0, 0.0, rise])
+    return np.concatenate([motion.line(pick, pick + up), motion.line(pick + up, far + up)[1:]])
+
+
 def way_in(kitchen: Kitchen, agent: str, tail: np.ndarray, place, place_ax,
            seed: np.ndarray) -> list[np.ndarray]:
     """Joint keyframes along ``tail``, a Cartesian way in to ``place`` (a grasp or a
@@ -77,7 +112,7 @@ def way_in(kitchen: Kitchen, agent: str, tail: np.ndarray, place, place_ax,
                                  q_place, near(tail[::-1], place))[::-1]
         except MotionError:
             continue
-        part = arm_blocked(kitchen, agent, qs)
+        part = carry_paths.blocked(kitchen, agent, qs)
         if not part:
             return qs
         blocked = blocked or part
