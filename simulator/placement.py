@@ -14,12 +14,14 @@ is put on the box like on any other surface.
 Where on the surface, in this order (the first free spot wins):
 
 1. the item's slots of the named locations on that surface (:data:`motion.SLOTS`, those
-   whose :data:`motion.SURFACE_OF_LOCATION` is the surface; a named location first when
+   whose :data:`motion.SURFACE_OF_LOCATION` is the surface; only the named location's when
    the start names one, e.g. ``table_center``): the recipe's own placing puts it there, so
    the robots are known to reach it;
-2. the other items' slots on that surface;
+2. the other items' slots on that surface (at the named location only, if one is named);
 3. a grid of spots GRID_STEP apart inside the surface, nearest to the item's first slot
-   first.
+   first. A start naming ``table_center`` so keeps the item near the table's centre,
+   where the robots declared for it reach: the pasta, its own slot there a few mm from the
+   sink, went to its slot on the table's left part, out of M2's reach.
 
 A spot is free when the item's footprint keeps EDGE_GAP inside the surface's rectangle and
 the item standing there is SPOT_GAP clear of every body but the surface under it: cupboard
@@ -146,9 +148,8 @@ def candidates(kitchen: Kitchen, obj: str, surface: str,
     """Spots (x, y) to try for ``obj`` on ``surface``, best first, without repeats (see the
     module's docstring for the order)."""
     places = [loc for loc, s in motion.SURFACE_OF_LOCATION.items() if s == surface]
-    if location in places:  # the location the start names comes first
-        places.remove(location)
-        places.insert(0, location)
+    if location in places:  # the start names it: only its slots, then the spots nearest
+        places = [location]
     own = [motion.SLOTS[loc][obj] for loc in places if obj in motion.SLOTS.get(loc, {})]
     others = [xy for loc in places for o, xy in motion.SLOTS.get(loc, {}).items() if o != obj]
     out = list(dict.fromkeys(own + others))

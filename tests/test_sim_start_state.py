@@ -70,6 +70,21 @@ def test_an_item_goes_to_its_own_slot_first_and_next_to_a_taken_one(kitchen):
     kitchen.reset()
 
 
+def test_a_start_naming_a_place_keeps_the_item_there(kitchen):
+    # the pasta's own slot on the table's centre is a few mm from the sink, so not free:
+    # it went to its slot on the table's left part, 57 cm away, out of M2's reach though
+    # M2 is declared for table_center; now to a spot at the table's centre
+    from simulator import manipulation
+
+    kitchen.reset()
+    placement.place(kitchen, {"pasta": "table_center"})
+    at = kitchen.object_pose("pasta")[0]
+    assert kitchen.surface_of("pasta") == "table"
+    assert np.linalg.norm(at[:2] - np.array(motion.SLOTS["table_center"]["pasta"])) < 0.15
+    assert manipulation.reaches(kitchen, "M2", at)
+    kitchen.reset()
+
+
 def test_items_left_out_or_in_the_box_stay_as_built(kitchen):
     kitchen.reset()
     built = {o: kitchen.object_pose(o)[0] for o in kitchen.objects}
