@@ -183,13 +183,18 @@ TUCK = np.array([0.0, -0.03, 0.45])
 
 
 def _tuck(kitchen: Kitchen, agent: str, obj: str | None = None) -> Iterator[None]:
-    """Bring the hand to TUCK over the arm base for driving (stays put if out of reach)."""
+    """Bring the hand to TUCK over the arm base for driving (stays put if out of reach), on
+    the IK branch nearest the arm's that keeps it clear of the furniture (after a place on
+    the table's centre from behind it, the nearest one had the elbow in the freezer)."""
     T = kitchen.base_transform(agent)
     goal = T[:3, 3] + TUCK
-    res = ik.solve(kitchen.mounts[agent].model, T, goal, (0.0, 0.0, -1.0),
-                   seed=kitchen.arm_q(agent), axis_tol=motion.TRANSIT_AXIS_TOL, axis_weight=0.05)
-    if res.ok:
-        yield from ways_in.move_clear(kitchen, agent, res.q, obj)
+    scene = carry_paths.Scene(kitchen, agent, obj)
+    for res in ik.candidates(kitchen.mounts[agent].model, T, goal, (0.0, 0.0, -1.0),
+                             seed=kitchen.arm_q(agent), axis_tol=motion.TRANSIT_AXIS_TOL,
+                             axis_weight=0.05):
+        if res.ok and scene.clearance(res.q)[0][0] >= -carry_paths.ENDPOINT_TOLERANCE:
+            yield from ways_in.move_clear(kitchen, agent, res.q, obj)
+            return
 
 
 # A tall item hangs ~0.1 m below the hand: tilted by the transit tolerance (1.2 rad) its

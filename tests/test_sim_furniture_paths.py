@@ -140,3 +140,15 @@ def test_the_way_down_to_a_place_keeps_the_item_clear_of_the_tap(kitchen):
     assert rec.error == ""
     assert rec.penetration is None
     assert surface == "table"
+
+
+def test_capdi_tucks_clear_of_the_freezer_after_a_place_from_behind_the_table(kitchen):
+    # from the fridge CAPDI puts the coffee on the table's centre from behind the table;
+    # the tuck nearest its arm then had its elbow 3.5 cm inside the freezer and the task
+    # failed ("CAPDI: the move ends 3.5 cm inside the freezer")
+    rec, surface = carry(kitchen, "CAPDI", "coffee", "fridge_shelf", "table_center")
+    assert rec.error == ""
+    assert rec.penetration is None
+    assert surface == "table"
+    base = np.asarray(kitchen.base_xyz["CAPDI"])
+    assert np.allclose(kitchen.tool_pose("CAPDI")[:3, 3], base + manipulation.TUCK, atol=0.01)
