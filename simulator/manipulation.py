@@ -273,14 +273,16 @@ def _plan_carry(kitchen: Kitchen, agent: str, obj: str, pts: np.ndarray,
         except MotionError:
             if n == len(rises) - 1:
                 raise
+    # top-down: coming down to the entry point on the way in took the pasta into the tap;
+    # the crossing, which goes around the furniture, goes on to the entry point instead.
+    # (Into a shelf the item goes in raised; there its bounding cylinder, wider than a box,
+    # is too coarse a check: it flagged the milk's way in, clear in the physics.)
     short = motion.line(motion.entry_point(place, place_ax), place)
-    if (abs(place_ax[2]) > 0.5 and len(tail) > len(short)
-            and carry_paths.blocked(kitchen, agent, q_tail, obj)):
-        # coming down to the entry point on the way in took the pasta into the tap: the
-        # crossing, which goes around the furniture, goes on to the entry point instead
-        tail = short
-        q_tail = ways_in.way_in(kitchen, agent, tail, place, place_ax, q_head[-1])
-    _check_leg(kitchen, agent, obj, q_tail, "setting the {} down")
+    if abs(place_ax[2]) > 0.5 and carry_paths.blocked(kitchen, agent, q_tail, obj):
+        if len(tail) > len(short):
+            tail = short
+            q_tail = ways_in.way_in(kitchen, agent, tail, place, place_ax, q_head[-1])
+        _check_leg(kitchen, agent, obj, q_tail, "setting the {} down")
     # in joint space, clear of the furniture (a straight move swung items into cupboards)
     q_mid, p_mid = ways_in.dense(kitchen, agent, carry_paths.plan(kitchen, agent, q_head[-1],
                                                            q_tail[0], obj))

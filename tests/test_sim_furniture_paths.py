@@ -152,3 +152,12 @@ def test_capdi_tucks_clear_of_the_freezer_after_a_place_from_behind_the_table(ki
     assert surface == "table"
     base = np.asarray(kitchen.base_xyz["CAPDI"])
     assert np.allclose(kitchen.tool_pose("CAPDI")[:3, 3], base + manipulation.TUCK, atol=0.01)
+
+
+def test_a_way_into_a_shelf_clear_in_the_physics_is_made(kitchen):
+    # the item's bounding cylinder is wider than the milk carton: checked with it, M2's way
+    # into the right cupboard (clear in the physics) was refused
+    rec, surface = carry(kitchen, "M2", "milk", "table_center", "right_cupboard_middle")
+    assert rec.error == ""
+    assert rec.penetration is None
+    assert surface == "right_cupboard_middle"
