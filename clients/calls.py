@@ -214,6 +214,11 @@ class _Base:
     def health(self) -> Any:
         return self._run(_Call("GET", "/health", read=_model(Health)))  # type: ignore
 
+    def check_token(self) -> Any:
+        """None when the client's token is the service's; else :class:`CassiaError` 401 (no
+        token) or 403 (a wrong one). Writes nothing."""
+        return self._run(_Call("GET", "/token", read=_no_body))  # type: ignore
+
     def capable_actors(self, capability: str, *, available_only: bool = True,
                        environment: str | None = None) -> Any:
         params = {"available_only": available_only, "environment": environment}

@@ -21,13 +21,13 @@ from server.knowledge import KnowledgeBaseLike, open_knowledge_base
 from server.lifespan import Startable, make_lifespan
 from server.limits import BodyLimit, HeadAsGet
 from server.routers import (executions, graph_store, health, plans, requests, resources,
-                            services, sparql, state, suitability)
+                            services, sparql, state, suitability, token)
 from server.schemas.problem import Problem
 from server.settings import Settings
 
 # Routers, in the order they appear in the docs. A new resource adds its module here.
-ROUTERS = (health.router, *resources.ROUTERS, state.router, services.router, requests.router,
-           executions.router, plans.router, sparql.router, graph_store.router,
+ROUTERS = (health.router, token.router, *resources.ROUTERS, state.router, services.router,
+           requests.router, executions.router, plans.router, sparql.router, graph_store.router,
            suitability.router)
 
 # Worker threads for SPARQL queries, apart from the default pool (where REST reads run beside

@@ -211,6 +211,18 @@ def test_sparql_update_needs_the_token(client, service):
     assert not client.sparql("ASK { <urn:cassia:u> ?p ?o }").boolean
 
 
+def test_check_token_tells_the_services_token_from_others(client, service):
+    assert client.check_token() is None
+    with CassiaClient(service.url, token=None, data_dir=service.data_dir / "none") as anon:
+        with pytest.raises(CassiaError) as none:
+            anon.check_token()
+    with CassiaClient(service.url, token=service.token + "x") as wrong:
+        with pytest.raises(CassiaError) as bad:
+            wrong.check_token()
+    assert (none.value.status, bad.value.status) == (401, 403)
+    assert bad.value.errors == [{"loc": ["header", "Authorization"], "msg": "wrong bearer token"}]
+
+
 def test_graph_store_round_trip(client):
     history = "http://cassia.dev/graph/history"
     before = client.graph(history)

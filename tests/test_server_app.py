@@ -148,6 +148,22 @@ async def test_generated_token_file_is_private_and_guards_writes(tmp_path):
         assert r.status_code == 204
 
 
+async def test_get_token_says_whether_a_token_is_the_services_and_writes_nothing(client):
+    before = (await client.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) "
+                                                   "WHERE { ?s ?p ?o }"})).json()
+    r = await client.get("/token", headers=AUTH)
+    assert r.status_code == 204 and r.content == b""
+    r = await client.get("/token")
+    assert r.status_code == 401 and r.headers["www-authenticate"] == "Bearer"
+    assert r.json()["errors"] == [{"loc": ["header", "Authorization"], "msg": "missing bearer token"}]
+    r = await client.get("/token", headers={"Authorization": f"Bearer {TOKEN}x"})
+    assert r.status_code == 403
+    assert r.json()["errors"] == [{"loc": ["header", "Authorization"], "msg": "wrong bearer token"}]
+    after = (await client.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) "
+                                                  "WHERE { ?s ?p ?o }"})).json()
+    assert after == before
+
+
 async def test_token_never_reaches_the_logs(client, caplog):
     caplog.set_level(logging.DEBUG)
     update = {"update": f'INSERT DATA {{ <{EX}t> <{EX}p> "1" }}'}

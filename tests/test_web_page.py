@@ -180,6 +180,25 @@ def test_composition_shows_who_and_why(page, service):
                                             for t in composition.tasks]
 
 
+def test_a_wrong_token_is_told_at_once_and_not_kept(page, service):
+    # The field used to keep any token and say "token kept"; a wrong one showed only at the
+    # first refused request. The page now asks the service (GET /token) when it is given one.
+    page.fill("#token", service.token + "x")
+    page.click("#token-form button")
+    page.wait_for_function("document.querySelector('#token-status').textContent"
+                           ".includes('refuses this token')")
+    assert "403" in page.inner_text("#token-status")
+    assert page.evaluate("sessionStorage.getItem('cassia-api-token')") is None
+    page.fill("#token", service.token)
+    page.click("#token-form button")
+    page.wait_for_function("document.querySelector('#token-status').textContent"
+                           " === 'token kept for this tab'")
+    assert page.evaluate("sessionStorage.getItem('cassia-api-token')") == service.token
+    page.reload()  # a kept token is checked again when the page opens
+    page.wait_for_function("document.querySelector('#token-status').textContent"
+                           " === 'token kept for this tab'")
+
+
 def test_request_without_token_is_refused_on_the_page(page):
     page.click(f"[data-service={SERVICE}] button.request")
     page.wait_for_function("document.querySelector('#request-status').textContent.includes('401')")

@@ -3,7 +3,7 @@
 // The parts: details.js (the map and the details panel), services.js (offers, proposals,
 // requests), execution.js (following an execution); they call each other's functions only
 // once the page has started, so their imports of one another are safe.
-import { describe, setToken, token } from "./api.js";
+import { api, describe, setToken, token } from "./api.js";
 import { load } from "./details.js";
 import { $, status } from "./dom.js";
 import { resume } from "./execution.js";
@@ -12,9 +12,24 @@ import { sparqlBox } from "./sparql.js";
 import { SuitabilityViewer } from "./suitability.js";
 
 // ---- token ----
-function showToken() {
-  status("#token-status", token() ? "token kept for this tab"
-    : "no token: requests will be refused (paste the one in DATA_DIR/api-token)");
+// Kept for this tab once the service has said it is its token (GET token: 204, else 401/403);
+// a wrong one is not kept, so it is told now and not at the first refused request.
+async function showToken() {
+  if (!token()) {
+    status("#token-status", "no token: requests will be refused (paste the one in DATA_DIR/api-token)");
+    return;
+  }
+  try {
+    await api("token", { headers: { Authorization: `Bearer ${token()}` } });
+    status("#token-status", "token kept for this tab");
+  } catch (e) {
+    if (e.status === 401 || e.status === 403) {
+      setToken("");
+      status("#token-status", `not kept: the service refuses this token (${describe(e)})`, true);
+    } else {
+      status("#token-status", `token kept for this tab, not checked: ${describe(e)}`, true);
+    }
+  }
 }
 $("#token-form").addEventListener("submit", (e) => {
   e.preventDefault();
