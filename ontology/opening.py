@@ -5,8 +5,10 @@ transaction that did it.
 """
 from __future__ import annotations
 
+import fcntl
 import os
 import sqlite3
+from contextlib import nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -36,19 +38,46 @@ def connect(path: str | os.PathLike | None) -> tuple[owlready2.World, str | None
     # exclusive SQLite lock). Our own connection, for its busy timeout: owlready2 writes
     # its table statistics while it opens a file, and with sqlite3's default of 5 s an
     # open beside a longer write of another process failed ("database is locked").
-    connection = None if filename is None else sqlite3.connect(
-        filename, isolation_level="DEFERRED", check_same_thread=False,
-        timeout=BUSY_TIMEOUT_S)
-    try:
-        world.set_backend(filename=filename or ":memory:", exclusive=False,
-                          connection=connection)
-    except sqlite3.OperationalError as exc:
-        if connection is not None:
-            connection.close()
-        raise KnowledgeError(f"cannot open the store {filename}: {exc} (another process "
-                             f"has been writing it for over {BUSY_TIMEOUT_S:g} s)",
-                             term="store") from exc
+    # Under the store's write lock (the one KnowledgeBase writes take): another process
+    # creating the same new file must be done with it before this one judges it unfinished.
+    with open(filename + ".lock", "a+") if filename else nullcontext() as lock:
+        if filename is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            _discard_unfinished(filename)
+        connection = None if filename is None else sqlite3.connect(
+            filename, isolation_level="DEFERRED", check_same_thread=False,
+            timeout=BUSY_TIMEOUT_S)
+        try:
+            world.set_backend(filename=filename or ":memory:", exclusive=False,
+                              connection=connection)
+        except sqlite3.OperationalError as exc:
+            if connection is not None:
+                connection.close()
+            raise KnowledgeError(f"cannot open the store {filename}: {exc} (another "
+                                 f"process has been writing it for over {BUSY_TIMEOUT_S:g} s)",
+                                 term="store") from exc
     return world, filename
+
+
+def _discard_unfinished(filename: str) -> None:
+    """Empty a store file that owlready2 began to create and never finished. Its first
+    ``CREATE TABLE store`` commits by itself and the rest of the set-up in one later
+    transaction, so a ``kill -9`` in between (the first start's first milliseconds) left a
+    file of one empty table: owlready2 took any non-empty file for a store, and every later
+    open failed ("'NoneType' object is not subscriptable") until the file was deleted by
+    hand. Such a file holds no data; an empty one is created afresh."""
+    if not os.path.exists(filename) or os.path.getsize(filename) == 0:
+        return
+    db = sqlite3.connect(filename, timeout=BUSY_TIMEOUT_S)  # rolls a hot journal back
+    try:
+        tables = {name for (name,) in db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        unfinished = tables <= {"store"} and (
+            not tables or db.execute("SELECT COUNT(*) FROM store").fetchone()[0] == 0)
+    finally:
+        db.close()
+    if unfinished:
+        os.truncate(filename, 0)
 
 
 def initialize(kb: "KnowledgeBase", seed: bool, reasoner: str) -> None:
