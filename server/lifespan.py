@@ -22,6 +22,7 @@ from fastapi import FastAPI
 from server.auth import ensure_api_token, install_redaction, remove_redaction
 from server.knowledge import KnowledgeBaseLike, run_blocking
 from server.settings import Settings
+from server.suitability_cache import SUITABILITY_DIR, drop_dead_temporaries
 
 log = logging.getLogger("server.lifespan")
 
@@ -89,6 +90,8 @@ def make_lifespan(settings: Settings, open_kb: Callable[[Settings], KnowledgeBas
 
     @asynccontextmanager
     async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # Under the data directory's lock: no build of another service is writing there.
+        drop_dead_temporaries(Path(settings.data_dir) / SUITABILITY_DIR)
         token, token_file = ensure_api_token(settings)
         app.state.api_token = token
         app.state.api_token_file = token_file

@@ -50,6 +50,7 @@ RETRY_AFTER_S = 2
 DISK_WAIT_S = 10.0  # a stored set loads in well under a second: wait for it rather than 202
 MAX_IN_MEMORY = 4   # sets kept in memory (~14 MB each at 5 cm, ~220 MB at 2 cm); disk keeps all
 BUILD_POLL_S = 0.2  # how often a build's progress is read from its process
+SUITABILITY_DIR = "suitability"  # in the data directory
 
 _ROOT = Path(__file__).resolve().parents[1]
 # Everything a map's values depend on; a change to any of these changes the code version.
@@ -198,6 +199,22 @@ def save(path: Path, maps: MapSet) -> None:
     for old in path.parent.glob(maps.key.slot_glob()):
         if old != path:
             old.unlink(missing_ok=True)
+
+
+def drop_dead_temporaries(directory: Path) -> None:
+    """Delete the temporary files of :func:`save` whose process is gone: a build killed
+    while it wrote (its service killed by ``kill -9``, which the build follows within
+    :data:`~server.child_process.PARENT_CHECK_S`) left one behind for good, as big as a map
+    set (~14 MB at 5 cm, ~220 MB at 2 cm), and every such kill another."""
+    for tmp in directory.glob(".*.npz.*.tmp"):
+        try:
+            os.kill(int(tmp.suffixes[-2][1:]), 0)
+        except (ValueError, IndexError):
+            continue  # not one of ours
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:
+            pass  # a live process of another user
 
 
 # What reading a stored set can raise when its file is damaged, truncated (a crash of the

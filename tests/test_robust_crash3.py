@@ -1,13 +1,19 @@
 """Nothing is lost and the service comes back when it is killed (``kill -9``) at the moments
 :mod:`test_robust_crash` and :mod:`test_robust_crash2` do not reach: here, the first open of
-a new knowledge base."""
+a new knowledge base, and a suitability build writing its maps."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
+import httpx
+
 from ontology import KnowledgeBase
 from server.knowledge import KB_FILE
+from service_process import uvicorn_factory_command
+from test_robust_crash import poll
+from test_robust_support import Service, robust_seeded_kb, seeded_data_dir  # noqa: F401
 
 WAIT_S = 120.0  # generous: a bound, never a measure of speed
 
@@ -48,3 +54,69 @@ def test_a_store_killed_while_it_was_being_created_opens_afresh(tmp_path):
         assert kb.count("http://cassia.dev/graph/ontology") > 0  # the ontology was loaded
     finally:
         kb.close()
+
+
+# The service with a suitability build that writes half its file and stops there: a build
+# (a process of its own) killed while it saved. The module is imported by the build's
+# process too (it holds the build function), so the pause is in effect there.
+PAUSED_SAVE_APP = """
+import time
+import numpy as np
+from server.app import create_app
+from server.suitability_cache import LAYERS, MapSet, SuitabilityMaps
+
+def half_save(file, **arrays):
+    file.write(b"PK half a map set")
+    file.flush()
+    print("PAUSED", flush=True)
+    time.sleep(120)
+
+np.savez_compressed = half_save
+
+def tiny(key, on_stage=lambda i: None):
+    layer = {name: np.zeros((2, 2, 2), np.float32) for name in LAYERS}
+    return MapSet(key, (0.0, 0.0, 0.0), key.resolution, (2, 2, 2), (0.1, 0.1, 0.1),
+                  np.zeros((2, 2, 2), bool), {"M0": layer})
+
+def app():
+    made = create_app()
+    made.state.suitability = SuitabilityMaps(made.state.settings.data_dir / "suitability",
+                                             build=tiny)
+    return made
+"""
+
+
+def _writer_alive(tmp) -> bool:
+    """Whether the process named in a temporary file's name (``.NAME.PID.tmp``) runs."""
+    try:
+        os.kill(int(tmp.suffixes[-2][1:]), 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_suitability_build_killed_while_saving_leaves_no_file_behind(
+        tmp_path, robust_seeded_kb):  # noqa: F811
+    # Its temporary file stayed in DATA_DIR/suitability for good, as big as a map set.
+    data = seeded_data_dir(tmp_path, robust_seeded_kb)
+    (tmp_path / "paused_save_app.py").write_text(PAUSED_SAVE_APP)
+    path = os.pathsep.join(p for p in (str(tmp_path), os.environ.get("PYTHONPATH")) if p)
+    svc = Service(data, tmp_path / "service.log", PYTHONPATH=path)
+    svc.command = uvicorn_factory_command("paused_save_app:app")
+    svc.start()
+    maps = data / "suitability"  # where README says the maps are kept
+    try:
+        r = httpx.get(f"{svc.url}/suitability/M0", timeout=WAIT_S)
+        assert r.status_code == 202, r.text  # building
+        poll(lambda: "PAUSED" in svc.log(), WAIT_S)
+        assert [p.suffix for p in maps.iterdir()] == [".tmp"]  # half written
+    finally:
+        svc.kill()
+    # The build follows its service within a second; then its file is a dead one's.
+    poll(lambda: not any(_writer_alive(p) for p in maps.iterdir()), WAIT_S, 0.2)
+    svc.command = Service(data, tmp_path / "service.log").command  # the plain app again
+    svc.start()
+    try:
+        assert list(maps.iterdir()) == []
+    finally:
+        svc.stop()

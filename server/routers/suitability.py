@@ -32,7 +32,7 @@ from server.schemas.suitability import (AgentSummary, Building, BuiltMap, Grid, 
 from server.settings import Settings
 from server.suitability_cache import (DEFAULT_OBJECT, DEFAULT_RESOLUTION, MAX_RESOLUTION,
                                       MIN_RESOLUTION, PARAMS, RETRY_AFTER_S, Build, MapKey,
-                                      MapSet, SuitabilityMaps)
+                                      MapSet, SUITABILITY_DIR, SuitabilityMaps)
 from server.suitability_png import BOX, HEIGHT, WIDTH, slice_png
 
 router = APIRouter(prefix="/suitability", tags=["suitability"])
@@ -51,7 +51,7 @@ def get_maps(request: Request) -> SuitabilityMaps:
     """Dependency: the app's map sets, created on first use under ``DATA_DIR/suitability``."""
     state = request.app.state
     if getattr(state, "suitability", None) is None:
-        state.suitability = SuitabilityMaps(state.settings.data_dir / "suitability")
+        state.suitability = SuitabilityMaps(state.settings.data_dir / SUITABILITY_DIR)
     return state.suitability
 
 
