@@ -57,8 +57,10 @@ class AutoReasoner:
         self._stopped = False
         self._failed_revision: int | None = None  # the asserted revision the last run failed on
         # The asserted revision of the last write that may have changed class or property
-        # axioms (see KnowledgeBase.wait_fresh's terminology_only); unknown on start.
-        self.terminology_revision = kb.revisions().asserted
+        # axioms (see KnowledgeBase.wait_fresh's terminology_only), as the store kept it: a
+        # restart after a write of plain facts (kill -9 before its run, or a device's
+        # announcement) does not hold every REST read up for the whole first run.
+        self.terminology_revision = kb.revisions().terminology
         self.runs = 0  # reasoner runs started by this object
         self.last_error: str | None = None  # of the last run; None once one succeeds
         self._thread = threading.Thread(target=self._loop, name="cassia-reasoner", daemon=True)

@@ -216,7 +216,7 @@ class KnowledgeBase(Inference):
         """Inside a write transaction: the asserted graphs changed (the inferred graph is stale
         from this transaction's commit on); ``terminology``: maybe classes or properties (see
         :meth:`wait_fresh`)."""
-        revision.bump(self._db)
+        revision.bump(self._db, terminology)
         self._revisions_changed = self._asserted_written = True
         self._terms_written = self._terms_written or terminology
 

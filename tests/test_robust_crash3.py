@@ -1,15 +1,18 @@
 """Nothing is lost and the service comes back when it is killed (``kill -9``) at the moments
 :mod:`test_robust_crash` and :mod:`test_robust_crash2` do not reach: here, the first open of
-a new knowledge base, and a suitability build writing its maps."""
+a new knowledge base, a suitability build writing its maps, and a write killed before its
+reasoning run."""
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import threading
 
 import httpx
+import pytest
 
-from ontology import KnowledgeBase
+from ontology import KnowledgeBase, reasoning
 from server.knowledge import KB_FILE
 from service_process import uvicorn_factory_command
 from test_robust_crash import poll
@@ -120,3 +123,47 @@ def test_a_suitability_build_killed_while_saving_leaves_no_file_behind(
         assert list(maps.iterdir()) == []
     finally:
         svc.stop()
+
+
+# A write through the knowledge base, then kill -9 of the writer before any reasoning run.
+KILLED_AFTER_WRITE = """
+import json, os, signal, sys
+from ontology import KnowledgeBase, crud
+kb = KnowledgeBase.open(sys.argv[1], seed=False)
+crud.create(kb, sys.argv[2], json.loads(sys.argv[3]))
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+@pytest.mark.parametrize("kind, record, waits", [
+    ("object", {"id": "crash_mug", "type": "Item", "mass": 0.3}, False),  # plain facts
+    ("capability", {"id": "Crashing", "parents": ["Operation"]}, True),  # a class axiom
+])
+def test_rest_reads_after_a_killed_write_wait_for_the_reasoner_only_for_axioms(
+        tmp_path, robust_seeded_kb, monkeypatch, kind, record, waits):  # noqa: F811
+    # On start the last axiom change was unknown: after a kill -9 during writes of plain
+    # facts every REST read (GET /objects...) waited out the whole first reasoner run.
+    import json
+    data = seeded_data_dir(tmp_path, robust_seeded_kb)
+    child = subprocess.run([sys.executable, "-c", KILLED_AFTER_WRITE, str(data / KB_FILE),
+                            kind, json.dumps(record)], timeout=WAIT_S)
+    assert child.returncode == -9
+    release = threading.Event()
+    real = reasoning.run_reasoner
+
+    def held(*args, **kwargs):  # the run the restart starts waits until the test ends
+        release.wait(WAIT_S)
+        return real(*args, **kwargs)
+    monkeypatch.setattr(reasoning, "run_reasoner", held)
+    kb = KnowledgeBase.open(data / KB_FILE, seed=True, reasoner="owlrl")
+    try:
+        assert kb.stale  # the killed write was kept, its run never came
+        kb.auto_reason(delay_s=0.0, max_delay_s=0.0, wait_s=WAIT_S)
+        done = threading.Event()
+        threading.Thread(target=lambda: (kb.wait_fresh(terminology_only=True), done.set()),
+                         daemon=True).start()
+        # a REST read returns at once, or waits for the held run (a bound, not a measure)
+        assert done.wait(2.0 if waits else 20.0) is not waits
+    finally:
+        release.set()
+        kb.close()
