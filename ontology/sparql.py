@@ -43,6 +43,11 @@ from .vocab import BASE_IRI, GRAPHS
 # FROM and USING name graphs of this store: rdflib must never fetch them from the web. With
 # this off, rdflib's USING copies the named graph of the dataset into the WHERE's default graph.
 rdflib_sparql.SPARQL_LOAD_GRAPHS = False
+# pyparsing expands every tab in the text to spaces before parsing unless told to keep them:
+# a literal with a raw tab ("a<TAB>b", valid SPARQL) was read as "a" + 7 spaces + "b", so a
+# query or DELETE never matched the "a<TAB>b" that INSERT DATA (the fast parser) had stored.
+sparql_parser.Query.parse_with_tabs()
+sparql_parser.UpdateUnit.parse_with_tabs()
 
 # rdflib's pyparsing grammar is not thread-safe (concurrent parses fail with
 # "Param.postParse2() missing ... tokenList"): parse one query at a time per process.

@@ -1,0 +1,86 @@
+"""rdflib's SPARQLStore / SPARQLUpdateStore and SPARQLWrapper against a real ``cassia serve``:
+the Graph API (add, ``in``, objects, remove with a context) with literals a user writes, and
+the SPARQL text those clients send for them. Each test is a round trip a user would make:
+write a triple, then find it or delete it by the same term."""
+from __future__ import annotations
+
+import hashlib
+import socket
+
+import pytest
+from rdflib import Graph, Literal, URIRef
+from rdflib.namespace import XSD
+from rdflib.plugins.stores.sparqlstore import SPARQLStore, SPARQLUpdateStore
+from SPARQLWrapper import JSON, POST, SPARQLWrapper
+
+from ontology import STATE_GRAPH
+from service_process import ServiceProcess, cassia_serve_command, seeded_copy
+
+EX = "http://example.org/rdflib-clients#"
+TOKEN = "rdflib-clients-token"
+TIMEOUT_S = 10
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory):
+    base = tmp_path_factory.mktemp("rdflib-clients")
+    data = seeded_copy(tmp_path_factory.getbasetemp(), base / "data")
+    svc = ServiceProcess(data, base / "serve.log", command=cassia_serve_command(data),
+                         env={"CASSIA_API_TOKEN": TOKEN})
+    svc.start()
+    # rdflib's SPARQL connector passes no timeout to urlopen: bound its requests here
+    previous = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(TIMEOUT_S)
+    try:
+        yield svc
+    finally:
+        socket.setdefaulttimeout(previous)
+        svc.stop()
+
+
+def state_graph(service) -> Graph:
+    endpoint = f"{service.url}/sparql"
+    store = SPARQLUpdateStore(endpoint, endpoint, headers={"Authorization": f"Bearer {TOKEN}"})
+    # the state graph: not reasoned over, so a read after a write waits for no reasoner run
+    return Graph(store=store, identifier=URIRef(STATE_GRAPH))
+
+
+def ask(service, pattern: str, method: str = "GET") -> bool:
+    sw = SPARQLWrapper(f"{service.url}/sparql")
+    sw.setMethod(method)
+    sw.setTimeout(TIMEOUT_S)
+    sw.setReturnFormat(JSON)
+    sw.setQuery(f"ASK {{ {pattern} }}")
+    return sw.query().convert()["boolean"]
+
+
+# rdflib's SPARQL parser (pyparsing) expanded a raw tab to spaces, so the query's literal was
+# another one than the literal INSERT DATA stored; rdflib's Literal.n3() writes tabs raw.
+TAB = Literal("a\tb")
+OK = [Literal("1.5", datatype=XSD.decimal), Literal("tab-free"), Literal("x", lang="en-GB")]
+
+
+@pytest.mark.parametrize("literal", [TAB, *OK], ids=repr)
+def test_graph_finds_and_removes_the_literal_it_added(service, literal):
+    graph = state_graph(service)
+    key = hashlib.sha1(literal.n3().encode()).hexdigest()  # one subject and predicate a case
+    s, p = URIRef(f"{EX}s{key}"), URIRef(f"{EX}value{key}")
+    graph.add((s, p, literal))
+    stored = list(graph.objects(s, p))
+    assert stored == [literal] and stored[0].datatype == literal.datatype
+    assert (s, p, literal) in graph
+    assert [t for t, _ in graph.store.triples((None, p, literal), graph)] == [(s, p, literal)]
+    graph.remove((s, p, literal))
+    assert list(graph.objects(s, p)) == []
+
+
+def test_sparqlwrapper_query_with_a_raw_tab_matches_inserted_data(service):
+    sw = SPARQLWrapper(f"{service.url}/sparql")
+    sw.setMethod(POST)
+    sw.setTimeout(TIMEOUT_S)
+    sw.addCustomHttpHeader("Authorization", f"Bearer {TOKEN}")
+    sw.setQuery(f'INSERT DATA {{ GRAPH <{STATE_GRAPH}> {{ <{EX}tabbed> <{EX}note> "one\ttwo" }} }}')
+    sw.query()
+    assert ask(service, f'<{EX}tabbed> <{EX}note> "one\ttwo"')
+    assert not ask(service, f'<{EX}tabbed> <{EX}note> "one{" " * 6}two"')
+    assert ask(service, f'<{EX}tabbed> <{EX}note> ?o FILTER(CONTAINS(?o, "\t"))', POST)
