@@ -176,10 +176,13 @@ class QuadStore(Store):
             try:
                 value = lit.toPython()
                 if isinstance(value, Decimal):
-                    # An SQL float only when it is the same number: the digits past a
-                    # double's ("0.1234567890123456789") are kept as text, never dropped.
+                    # An SQL float only when it reads back as the same literal: the digits
+                    # past a double's ("0.1234567890123456789") are kept as text, and so is
+                    # a lexical form the float would not give back ("1.50", "2"): read back
+                    # as "1.5" and "2.0", another RDF term, the triple just inserted matched
+                    # no pattern naming it (nor a DELETE of it).
                     as_float = float(value)
-                    if not math.isfinite(as_float) or Decimal(repr(as_float)) != value:
+                    if not math.isfinite(as_float) or repr(as_float) != str(lit):
                         return str(lit), d
                     value = as_float
                 if not isinstance(value, (int, float)) or isinstance(value, bool):

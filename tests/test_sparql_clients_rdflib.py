@@ -57,10 +57,12 @@ def ask(service, pattern: str, method: str = "GET") -> bool:
 # rdflib's SPARQL parser (pyparsing) expanded a raw tab to spaces, so the query's literal was
 # another one than the literal INSERT DATA stored; rdflib's Literal.n3() writes tabs raw.
 TAB = Literal("a\tb")
+# Stored as the SQL float 1.5 they read back as "1.5" / "2.0": other RDF terms.
+DECIMALS = [Literal("1.50", datatype=XSD.decimal), Literal("2", datatype=XSD.decimal)]
 OK = [Literal("1.5", datatype=XSD.decimal), Literal("tab-free"), Literal("x", lang="en-GB")]
 
 
-@pytest.mark.parametrize("literal", [TAB, *OK], ids=repr)
+@pytest.mark.parametrize("literal", [TAB, *DECIMALS, *OK], ids=repr)
 def test_graph_finds_and_removes_the_literal_it_added(service, literal):
     graph = state_graph(service)
     key = hashlib.sha1(literal.n3().encode()).hexdigest()  # one subject and predicate a case
@@ -84,3 +86,14 @@ def test_sparqlwrapper_query_with_a_raw_tab_matches_inserted_data(service):
     assert ask(service, f'<{EX}tabbed> <{EX}note> "one\ttwo"')
     assert not ask(service, f'<{EX}tabbed> <{EX}note> "one{" " * 6}two"')
     assert ask(service, f'<{EX}tabbed> <{EX}note> ?o FILTER(CONTAINS(?o, "\t"))', POST)
+
+
+def test_decimal_keeps_its_lexical_form_through_select(service):
+    graph = state_graph(service)
+    s, p = URIRef(f"{EX}price"), URIRef(f"{EX}amount")
+    graph.add((s, p, Literal("1.50", datatype=XSD.decimal)))
+    reader = Graph(store=SPARQLStore(f"{service.url}/sparql"))
+    rows = list(reader.query(f"SELECT ?o WHERE {{ <{s}> <{p}> ?o }}"))
+    assert [str(o) for o, in rows] == ["1.50"]
+    # the value is still a number: a numeric comparison finds it
+    assert ask(service, f"<{s}> <{p}> ?o FILTER(?o = 1.5)")
