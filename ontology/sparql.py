@@ -158,7 +158,12 @@ def check_update(update: Update, using_graph_uris: Sequence[str] = ()) -> None:
             raise KnowledgeError("LOAD is not supported: insert the triples instead",
                                  term="LOAD")
         if op.name == "Create" and not dict.get(op, "silent"):
-            # rdflib raises a bare Exception for it; the store's graphs are fixed anyway
+            # rdflib raises a bare Exception for it; the store's graphs are fixed anyway. For
+            # one of them the reason is that it exists (Update §3.2.1: a failure unless
+            # SILENT); rdflib's Dataset.graph() over SPARQLUpdateStore sends just that.
+            if str(op.graphiri) in GRAPHS:
+                raise KnowledgeError(f"CREATE GRAPH: <{op.graphiri}> already exists (CREATE "
+                                     "SILENT GRAPH succeeds doing nothing)", term="CREATE")
             raise KnowledgeError(f"CREATE GRAPH is not supported: the knowledge base has a "
                                  f"fixed set of graphs; <{op.graphiri}> cannot be created",
                                  term="CREATE")

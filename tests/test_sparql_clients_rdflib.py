@@ -12,6 +12,7 @@ from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import XSD
 from rdflib.plugins.stores.sparqlstore import SPARQLStore, SPARQLUpdateStore
 from SPARQLWrapper import JSON, POST, SPARQLWrapper
+from SPARQLWrapper.SPARQLExceptions import QueryBadFormed
 
 from ontology import STATE_GRAPH
 from service_process import ServiceProcess, cassia_serve_command, seeded_copy
@@ -97,3 +98,23 @@ def test_decimal_keeps_its_lexical_form_through_select(service):
     assert [str(o) for o, in rows] == ["1.50"]
     # the value is still a number: a numeric comparison finds it
     assert ask(service, f"<{s}> <{p}> ?o FILTER(?o = 1.5)")
+
+
+def test_create_graph_of_an_existing_graph_says_it_exists(service):
+    """rdflib's Dataset.graph(iri) over SPARQLUpdateStore sends CREATE GRAPH (no SILENT) even
+    for a graph the store has: SPARQL 1.1 Update §3.2.1 makes that a failure; its reason is
+    that the graph exists, not that CREATE is unsupported."""
+    sw = SPARQLWrapper(f"{service.url}/sparql")
+    sw.setMethod(POST)
+    sw.setTimeout(TIMEOUT_S)
+    sw.addCustomHttpHeader("Authorization", f"Bearer {TOKEN}")
+    sw.setQuery(f"CREATE GRAPH <{STATE_GRAPH}>")
+    with pytest.raises(QueryBadFormed) as refused:
+        sw.query()
+    assert f"<{STATE_GRAPH}> already exists" in str(refused.value)
+    sw.setQuery(f"CREATE SILENT GRAPH <{STATE_GRAPH}>")
+    assert sw.query().response.status == 204
+    sw.setQuery(f"CREATE GRAPH <{EX}new>")
+    with pytest.raises(QueryBadFormed) as refused:
+        sw.query()
+    assert "cannot be created" in str(refused.value)
