@@ -176,12 +176,32 @@ def serialize_result(result: Any, offer: Offer) -> bytes:
 
 def serialize_graph(graph: Any, fmt: str) -> bytes:
     """An rdflib graph as ``fmt`` (an rdflib serializer name), Turtle through
-    :class:`_Turtle`."""
+    :class:`_Turtle`; RDF/XML through :func:`_rdf_xml`."""
+    if fmt == "xml":
+        return _rdf_xml(graph)
     if fmt != "turtle":
         return graph.serialize(format=fmt, encoding="utf-8")
     out = io.BytesIO()
     _Turtle(graph).serialize(out, encoding="utf-8")
     return out.getvalue()
+
+
+def _rdf_xml(graph: Any) -> bytes:
+    """RDF/XML, or 406 for a graph it cannot carry: a predicate whose IRI ends in no XML name
+    (``<http://e/1>``, ``<http://e/p#>``: rdflib's ValueError was a 500), or a character
+    XML 1.0 cannot hold (rdflib wrote U+0001 raw: XML no parser reads)."""
+    try:
+        for triple in graph:
+            for term in triple:
+                sparql_xml.check_text(str(term))
+                if isinstance(term, Literal) and term.datatype is not None:
+                    sparql_xml.check_text(str(term.datatype))
+        return graph.serialize(format="xml", encoding="utf-8")
+    except ValueError as exc:  # NotRepresentable, or rdflib's "no valid way to shorten"
+        raise ApiError(406, f"The graph cannot be written as RDF/XML: {exc}; ask for Turtle, "
+                       "N-Triples or JSON-LD.", errors=[{"loc": ["header", "Accept"],
+                                                          "msg": str(exc)}],
+                       kind="not-acceptable") from None
 
 
 class _ObjectList(list):

@@ -26,11 +26,16 @@ class NotRepresentable(ValueError):
     """A value holds a character that XML 1.0 cannot carry."""
 
 
-def _text(value: str) -> str:
+def check_text(value: str) -> None:
+    """:class:`NotRepresentable` when ``value`` holds a character XML 1.0 cannot carry."""
     bad = _NOT_XML.search(value)
     if bad:
         raise NotRepresentable(f"a value holds U+{ord(bad.group()):04X}, which XML 1.0 cannot "
                                f"carry")
+
+
+def _text(value: str) -> str:
+    check_text(value)
     return escape(value, _TEXT)
 
 

@@ -5,13 +5,16 @@ write a triple, then find it or delete it by the same term."""
 from __future__ import annotations
 
 import hashlib
+import json
 import socket
+from urllib.error import HTTPError
 
+import httpx
 import pytest
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import XSD
 from rdflib.plugins.stores.sparqlstore import SPARQLStore, SPARQLUpdateStore
-from SPARQLWrapper import JSON, POST, SPARQLWrapper
+from SPARQLWrapper import JSON, POST, RDFXML, TURTLE, SPARQLWrapper
 from SPARQLWrapper.SPARQLExceptions import QueryBadFormed
 
 from ontology import STATE_GRAPH
@@ -118,3 +121,35 @@ def test_create_graph_of_an_existing_graph_says_it_exists(service):
     with pytest.raises(QueryBadFormed) as refused:
         sw.query()
     assert "cannot be created" in str(refused.value)
+
+
+@pytest.mark.parametrize("construct", [
+    f'CONSTRUCT {{ <{EX}s> <{EX}1> "x" }} WHERE {{}}',  # no XML name at the IRI's end
+    f'CONSTRUCT {{ <{EX}s> <{EX}p> "\\u0001" }} WHERE {{}}',  # no XML 1.0 character
+])
+def test_rdf_xml_it_cannot_write_is_406_and_turtle_still_works(service, construct):
+    sw = SPARQLWrapper(f"{service.url}/sparql")
+    sw.setTimeout(TIMEOUT_S)
+    sw.setQuery(construct)
+    sw.setReturnFormat(RDFXML)
+    with pytest.raises(HTTPError) as refused:  # was EndPointInternalError, or unreadable XML
+        sw.query()
+    assert refused.value.code == 406
+    assert "RDF/XML" in json.loads(refused.value.read())["detail"]
+    sw.setReturnFormat(TURTLE)
+    assert len(Graph().parse(data=sw.query().convert(), format="turtle")) == 1
+
+
+def test_graph_store_get_as_rdf_xml_of_a_graph_it_cannot_write_is_406(service):
+    graph = state_graph(service)
+    triple = (URIRef(f"{EX}s"), URIRef(f"{EX}2"), Literal("y"))
+    graph.add(triple)
+    try:
+        r = httpx.get(f"{service.url}/graph-store", params={"graph": STATE_GRAPH},
+                      headers={"Accept": "application/rdf+xml"}, timeout=TIMEOUT_S)
+        assert r.status_code == 406, r.text
+        r = httpx.get(f"{service.url}/graph-store", params={"graph": STATE_GRAPH},
+                      headers={"Accept": "application/n-triples"}, timeout=TIMEOUT_S)
+        assert triple in Graph().parse(data=r.text, format="nt")
+    finally:
+        graph.remove(triple)
