@@ -17,7 +17,7 @@ from rdflib.plugins.stores.sparqlstore import SPARQLStore, SPARQLUpdateStore
 from SPARQLWrapper import JSON, POST, RDFXML, TURTLE, SPARQLWrapper
 from SPARQLWrapper.SPARQLExceptions import QueryBadFormed
 
-from ontology import STATE_GRAPH
+from ontology import HISTORY_GRAPH, STATE_GRAPH
 from service_process import ServiceProcess, cassia_serve_command, seeded_copy
 
 EX = "http://example.org/rdflib-clients#"
@@ -153,3 +153,31 @@ def test_graph_store_get_as_rdf_xml_of_a_graph_it_cannot_write_is_406(service):
         assert triple in Graph().parse(data=r.text, format="nt")
     finally:
         graph.remove(triple)
+
+
+def test_update_store_batches_named_graphs_and_rolls_back(service):
+    """autocommit=False: addN over two named graphs and a parsed graph go out as one update at
+    commit(); rollback() drops what was not sent; remove((None, None, None)) with a context
+    empties that graph only (WITH <g> DELETE ... WHERE ...)."""
+    endpoint = f"{service.url}/sparql"
+    store = SPARQLUpdateStore(endpoint, endpoint, autocommit=False,
+                              headers={"Authorization": f"Bearer {TOKEN}"})
+    state, history = (Graph(store=store, identifier=URIRef(g))
+                      for g in (STATE_GRAPH, HISTORY_GRAPH))
+    parsed = Graph().parse(format="turtle", data="".join(
+        f'<{EX}batch{i}> <{EX}n> {i} ; <{EX}label> "n\\"{i}\\"\\n"@en .\n' for i in range(150)))
+    p = URIRef(f"{EX}mark")
+    store.addN([(URIRef(f"{EX}a"), p, Literal("in state"), state),
+                (URIRef(f"{EX}a"), p, Literal("in history"), history)])
+    history += parsed
+    sent = store._updates
+    store.commit()
+    assert store._updates - sent == 1
+    assert list(state.objects(URIRef(f"{EX}a"), p)) == [Literal("in state")]
+    assert len(list(history.triples((None, URIRef(f"{EX}n"), None)))) == 150
+    store.add((URIRef(f"{EX}a"), p, Literal("never sent")), state)
+    store.rollback()
+    history.remove((None, None, None))
+    store.commit()
+    assert len(history) == 0
+    assert list(state.objects(URIRef(f"{EX}a"), p)) == [Literal("in state")]
