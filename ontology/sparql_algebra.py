@@ -21,6 +21,9 @@ Both wrong answers came up when Apache Jena checked the endpoint against its own
   same one for the same string within one solution only, a new one in every other solution.
   A solution is told apart by its bindings other than the blank nodes ``BNODE(str)`` made
   (so two identical solutions of a bag still share theirs).
+* ``SUM`` / ``AVG`` over a value that is no number (``"a"``, ``true``) let rdflib's
+  SPARQLTypeError escape the evaluation: a 500 for a valid query. SPARQL 1.1 §18.5.1
+  makes the aggregate an error, so its variable is unbound in that group; the others stand.
 
 rdflib looks these functions up by name inside its algebra and evaluate modules (and the path
 and bindings classes' attributes), so replacing them there changes every query, and the WHERE
@@ -32,10 +35,10 @@ from typing import Any
 
 from rdflib import Literal
 from rdflib.paths import MulPath
-from rdflib.plugins.sparql import algebra, evaluate
+from rdflib.plugins.sparql import aggregates, algebra, evaluate
 from rdflib.plugins.sparql.operators import and_
 from rdflib.plugins.sparql.parserutils import CompValue
-from rdflib.plugins.sparql.sparql import FrozenBindings
+from rdflib.plugins.sparql.sparql import FrozenBindings, SPARQLError
 
 _collect_filters = algebra.collectAndRemoveFilters
 _translate_values = algebra.translateValues
@@ -99,8 +102,20 @@ class _SolutionBNodes:
         return node
 
 
+def aggregator_update(self: aggregates.Aggregator, row: FrozenBindings) -> None:
+    """rdflib's ``Aggregator.update``, where an accumulator that meets an error leaves the
+    group: its variable stays unbound (rdflib's SAMPLE leaves the same way)."""
+    for key, acc in list(self.accumulators.items()):
+        if acc.use_row(row):
+            try:
+                acc.update(row, self)
+            except SPARQLError:
+                self.accumulators.pop(key, None)
+
+
 algebra.collectAndRemoveFilters = collect_filters
 algebra.translateValues = translate_values
 evaluate.evalConstructQuery = eval_construct_query
 MulPath.eval = mul_path_eval
 FrozenBindings.bnodes = property(_SolutionBNodes)  # type: ignore[assignment]
+aggregates.Aggregator.update = aggregator_update  # type: ignore[method-assign]

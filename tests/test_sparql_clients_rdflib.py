@@ -181,3 +181,18 @@ def test_update_store_batches_named_graphs_and_rolls_back(service):
     store.commit()
     assert len(history) == 0
     assert list(state.objects(URIRef(f"{EX}a"), p)) == [Literal("in state")]
+
+
+@pytest.mark.parametrize("method", ["GET", POST])
+def test_sum_over_a_value_that_is_no_number_leaves_it_unbound(service, method):
+    """SPARQL 1.1 §18.5.1: an error in an aggregate makes it unbound in its group; rdflib's
+    SPARQLTypeError escaped as a 500 (SPARQLWrapper: EndPointInternalError)."""
+    sw = SPARQLWrapper(f"{service.url}/sparql")
+    sw.setMethod(method)
+    sw.setTimeout(TIMEOUT_S)
+    sw.setReturnFormat(JSON)
+    sw.setQuery('SELECT ?g (SUM(?v) AS ?sum) (COUNT(?v) AS ?n) WHERE { VALUES (?g ?v) '
+                '{ ("a" 1) ("a" "x") ("b" 2) ("b" 3) } } GROUP BY ?g ORDER BY ?g')
+    rows = sw.query().convert()["results"]["bindings"]
+    assert [(r["g"]["value"], r.get("sum", {}).get("value"), r["n"]["value"]) for r in rows] \
+        == [("a", None, "2"), ("b", "5", "2")]
