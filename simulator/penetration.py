@@ -1,8 +1,9 @@
 """Carried items and arms that go into the furniture, measured while a run executes.
 
-The motions are planned without the furniture (only the other items are kept clear of:
-:mod:`simulator.clearance`), so a carry may pass through a cupboard's wall or a shelf and
-still end where it should. The physics sees it: after every step, each running task's held
+The motions are planned clear of the furniture (:mod:`simulator.carry_paths`,
+:mod:`simulator.ways_in`) against a model of it (boxes, links as spheres, the item as a
+cylinder), and a carry that still went through a cupboard's wall or a shelf would end where
+it should. This is what the physics says: after every step, each running task's held
 item and its agents' arm links (past the base column, which stands on its mount) are
 checked for contacts with the static furniture (the fridge's door too, for items; arms do
 not collide with the door, see :class:`simulator.world.Kitchen`). Contact points are the

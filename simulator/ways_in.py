@@ -18,6 +18,9 @@ from simulator.motion import MotionError
 from simulator.world import Kitchen
 
 
+DRIVE_CHECK_STEP = 0.02  # m of path between the base poses a drive is checked at
+
+
 def move_clear(kitchen: Kitchen, agent: str, q: np.ndarray,
                obj: str | None = None) -> Iterator[None]:
     """From where the arm is to ``q`` in joint space, clear of the furniture (holding
@@ -45,9 +48,6 @@ def drive_clear(kitchen: Kitchen, agent: str, base: np.ndarray, speed: float,
         raise MotionError(f"{what}: driving to {np.round(base, 3).tolist()} would go into "
                           f"the {part}")
     yield from motion.drive(kitchen, agent, s1, speed)
-
-
-DRIVE_CHECK_STEP = 0.02  # m of path between the base poses a drive is checked at
 
 
 def dense(kitchen: Kitchen, agent: str, qs: list[np.ndarray]) -> tuple[list, np.ndarray]:
