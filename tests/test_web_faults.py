@@ -196,7 +196,9 @@ def test_a_keyboard_user_can_pass_the_maps_elements(browser, service):  # noqa: 
 
 # Text whose contrast with what is behind it is under WCAG's AA minimum (4.5:1; 3:1 for
 # large text): [tag, text, ratio]. Behind a HTML text is the nearest opaque background, behind
-# an SVG text the shape under its centre (so the page must be tall enough to show it all).
+# an SVG text the shape under its centre painted before it (so the page must be tall enough to
+# show it all; a shape painted over a text, an object on a place's name, hides it, and was
+# taken for its background when the groceries stood on the box's names).
 LOW_CONTRAST = """() => {
   const rgb = (s) => (s.match(/[\\d.]+/g) || []).map(Number);
   const solid = (c) => c.length === 3 || (c.length === 4 && c[3] > 0.5);
@@ -208,6 +210,7 @@ LOW_CONTRAST = """() => {
       const r = el.getBoundingClientRect();
       const shape = document.elementsFromPoint(r.left + r.width / 2, r.top + r.height / 2).find((n) =>
         n instanceof SVGGeometryElement && !(n instanceof SVGTextElement) &&
+        (n.compareDocumentPosition(el) & Node.DOCUMENT_POSITION_FOLLOWING) &&
         solid(rgb(getComputedStyle(n).fill)) && +getComputedStyle(n).fillOpacity > 0.5);
       return shape ? rgb(getComputedStyle(shape).fill) : [255, 255, 255];
     }
